@@ -1,0 +1,42 @@
+"""Simulation options and collision bits shared by every model of the cell.
+
+The solver settings follow the friction-grasp recipe (shared/recipes/friction_grasp.xml):
+2 ms steps, implicitfast, elliptic cones, impratio 10, Newton with a tight tolerance.
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+TIMESTEP_S = 0.002
+
+# Collision bits. MuJoCo makes a contact when (contype_a & conaffinity_b) or (contype_b & conaffinity_a).
+COLLIDE_WORLD = 1  # belt, rails, bins, fingers, palm, objects
+COLLIDE_PARKING = 2  # the hidden shelf where unused object bodies sleep
+
+# contype / conaffinity per kind of geom.
+STATIC_CONTYPE, STATIC_CONAFFINITY = COLLIDE_WORLD, COLLIDE_WORLD
+OBJECT_CONTYPE, OBJECT_CONAFFINITY = COLLIDE_WORLD | COLLIDE_PARKING, COLLIDE_WORLD
+PARKING_CONTYPE, PARKING_CONAFFINITY = 0, COLLIDE_PARKING
+VISUAL_CONTYPE, VISUAL_CONAFFINITY = 0, 0
+
+# Geom groups (for the viewer and for rendering): 0 static world, 1 visual meshes, 3 collision-only parts.
+GROUP_WORLD = 0
+GROUP_VISUAL = 1
+GROUP_COLLISION = 3
+
+
+def apply_physics_options(spec: mujoco.MjSpec, *, sleep: bool = True) -> None:
+    """Set the solver options of the cell on `spec` (in place)."""
+    opt = spec.option
+    opt.timestep = TIMESTEP_S
+    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = 10.0
+    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    opt.iterations = 100
+    opt.tolerance = 1e-8
+    opt.noslip_iterations = 0
+    if sleep:
+        opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+    spec.compiler.degree = False
