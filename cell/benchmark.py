@@ -1,0 +1,109 @@
+"""Benchmark the cell: physics step time with N objects and camera render times.
+
+    python -m cell.benchmark [--objects 10] [--steps 2000] [--json out/benchmark.json]
+
+Prints medians (and p90) over repeated runs on this machine. Targets from the project's issue:
+step under 100 us with 10 objects; RGB + depth + segmentation at 640x480 under 40 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from cell.camera import OverheadCamera
+from cell.config import CellConfig
+from cell.world import build_cell
+
+
+def _time_calls(fn, repeats: int) -> np.ndarray:
+    out = np.empty(repeats)
+    for i in range(repeats):
+        t = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - t
+    return out
+
+
+def bench_physics(n_objects: int, steps: int, seed: int, belt_speed_mps: float) -> dict:
+    cfg = CellConfig(seed=seed)
+    cell = build_cell(cfg)
+    placed = cell.populate_view(n_objects)
+    cell.settle(1.0)
+    cell.set_belt_speed(belt_speed_mps)
+    m, d = cell.model, cell.data
+    for _ in range(100):
+        mujoco.mj_step(m, d)
+    chunks = []
+    per = 100
+    for _ in range(max(steps // per, 1)):
+        t = time.perf_counter()
+        for _ in range(per):
+            mujoco.mj_step(m, d)
+        chunks.append((time.perf_counter() - t) / per)
+    chunks = np.array(chunks) * 1e6
+    return {"objects": len(placed), "belt_speed_mps": belt_speed_mps, "steps": len(chunks) * per,
+            "step_us_median": float(np.median(chunks)), "step_us_p90": float(np.percentile(chunks, 90)),
+            "contacts": int(d.ncon), "awake_trees": int(d.ntree_awake), "trees": int(m.ntree)}
+
+
+def bench_render(width: int, height: int, repeats: int, seed: int) -> dict:
+    cfg = CellConfig(seed=seed)
+    cfg.camera.width_px, cfg.camera.height_px = width, height
+    cell = build_cell(cfg)
+    cell.populate_view(10)
+    cell.settle(0.5)
+    cam: OverheadCamera = cell.camera
+    m, d = cell.model, cell.data
+    mujoco.mj_forward(m, d)
+    for _ in range(3):
+        cam.capture(m, d)
+    res = {"size": f"{width}x{height}"}
+    for name, fn in (("rgb", lambda: cam.render_rgb(d)), ("depth", lambda: cam.render_depth(d)),
+                     ("segmentation", lambda: cam.render_segmentation(d)),
+                     ("rgb+depth+segmentation", lambda: cam.capture(m, d))):
+        t = _time_calls(fn, repeats) * 1e3
+        res[f"{name}_ms_median"] = float(np.median(t))
+        res[f"{name}_ms_p90"] = float(np.percentile(t, 90))
+    cell.close()
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cell.benchmark", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--objects", type=int, default=10, help="objects on the belt (default %(default)s)")
+    parser.add_argument("--steps", type=int, default=3000, help="physics steps to time (default %(default)s)")
+    parser.add_argument("--repeats", type=int, default=30, help="renders per measurement (default %(default)s)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")
+    args = parser.parse_args(argv)
+    if args.objects < 0 or args.steps < 100 or args.repeats < 1:
+        parser.error("need --objects >= 0, --steps >= 100, --repeats >= 1")
+    results = {"physics": [], "render": []}
+    for speed in (0.0, 0.2):
+        r = bench_physics(args.objects, args.steps, args.seed, speed)
+        results["physics"].append(r)
+        print(f"physics: {r['objects']} objects, belt {speed:.1f} m/s: mj_step median {r['step_us_median']:.1f} us "
+              f"(p90 {r['step_us_p90']:.1f}), {r['contacts']} contacts, {r['awake_trees']}/{r['trees']} trees awake")
+    for w, h in ((640, 480), (224, 224)):
+        r = bench_render(w, h, args.repeats, args.seed)
+        results["render"].append(r)
+        print(f"render {r['size']}: rgb {r['rgb_ms_median']:.1f} ms, depth {r['depth_ms_median']:.1f} ms, "
+              f"segmentation {r['segmentation_ms_median']:.1f} ms, all three {r['rgb+depth+segmentation_ms_median']:.1f} ms (medians)")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
