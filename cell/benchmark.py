@@ -36,7 +36,8 @@ def _time_calls(fn, repeats: int) -> np.ndarray:
 def bench_physics(n_objects: int, steps: int, seed: int, belt_speed_mps: float) -> dict:
     cfg = CellConfig(seed=seed)
     cell = build_cell(cfg)
-    placed = cell.populate_view(n_objects)
+    # Spread over the whole belt so that N objects fit with the default (isolated) clutter.
+    placed = cell.spawner.populate(cell.model, cell.data, n_objects, (cell.layout.start_x_m + 0.05, cell.layout.end_x_m - 0.3))
     cell.settle(1.0)
     cell.set_belt_speed(belt_speed_mps)
     m, d = cell.model, cell.data

@@ -74,6 +74,16 @@ def camera_intrinsics(model: mujoco.MjModel, width_px: int, height_px: int) -> C
     return CameraIntrinsics.from_fovy(fovy_deg=float(model.cam_fovy[cam]), width_px=width_px, height_px=height_px)
 
 
+def _ensure_offscreen_gl() -> None:
+    """Use EGL when mujoco was imported before MUJOCO_GL was set and there is no display."""
+    from mujoco.rendering.classic import gl_context
+
+    if getattr(gl_context, "_MUJOCO_GL", "egl") == "" and not os.environ.get("DISPLAY"):
+        from mujoco.egl import GLContext
+
+        gl_context.GLContext = GLContext
+
+
 class OverheadCamera:
     """Renders the overhead camera of a compiled cell model.
 
@@ -84,6 +94,7 @@ class OverheadCamera:
         self.model = model
         self.config = config
         self.width_px, self.height_px = config.width_px, config.height_px
+        _ensure_offscreen_gl()
         self._renderer = mujoco.Renderer(model, height=self.height_px, width=self.width_px)
         self._option = mujoco.MjvOption()
         # Only the world (group 0) and visual meshes (group 1): collision-only parts stay hidden.
@@ -91,6 +102,7 @@ class OverheadCamera:
         self._option.geomgroup[0] = 1
         self._option.geomgroup[1] = 1
         self._option.geomgroup[2] = 1
+        self._option.sitegroup[:] = 0
         self._cam_id = model.camera(CAMERA_NAME).id
         self._rng = np.random.default_rng(seed)
         self.body_instance = np.full(model.nbody, BACKGROUND_INSTANCE, dtype=np.int32)
@@ -129,11 +141,13 @@ class OverheadCamera:
         finally:
             self._renderer.disable_segmentation_rendering()
         objid, objtype = seg[..., 0], seg[..., 1]
-        is_geom = (objtype == int(mujoco.mjtObj.mjOBJ_GEOM)) & (objid >= 0)
-        body = np.zeros(objid.shape, dtype=np.int64)
-        body[is_geom] = self.model.geom_bodyid[objid[is_geom]]
-        instance = np.where(is_geom, self.body_instance[body], BACKGROUND_INSTANCE).astype(np.int32)
-        category = np.where(is_geom, self.body_class[body], BACKGROUND_CLASS).astype(np.uint8)
+        # Table lookups by geom id (+1, so that background -1 reads entry 0).
+        body = np.concatenate([[-1], self.model.geom_bodyid])
+        inst_table = np.concatenate([[BACKGROUND_INSTANCE], self.body_instance])[body + 1].astype(np.int32)
+        class_table = np.concatenate([[BACKGROUND_CLASS], self.body_class])[body + 1].astype(np.uint8)
+        idx = np.where(objtype == int(mujoco.mjtObj.mjOBJ_GEOM), objid + 1, 0)
+        instance = inst_table[idx]
+        category = class_table[idx]
         return instance, category
 
     def apply_depth_noise(self, depth_m: np.ndarray) -> np.ndarray:

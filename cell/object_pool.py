@@ -34,6 +34,7 @@ class PoolSlot:
     dof_adr: int = -1
     instance_id: int | None = None
     spawn_time_s: float = 0.0
+    visual_geom_ids: tuple[int, ...] = ()
 
     @property
     def category(self) -> str:
@@ -42,6 +43,13 @@ class PoolSlot:
     @property
     def active(self) -> bool:
         return self.instance_id is not None
+
+
+def _show(model: mujoco.MjModel, slot: PoolSlot, visible: bool) -> None:
+    """Render a slot's visual meshes or not (parked objects are hidden from every camera)."""
+    group = physics.GROUP_VISUAL if visible else physics.GROUP_HIDDEN
+    for g in slot.visual_geom_ids:
+        model.geom_group[g] = group
 
 
 @dataclass
@@ -79,6 +87,10 @@ class ObjectPool:
             jnt = model.body_jntadr[s.body_id]
             s.qpos_adr = int(model.jnt_qposadr[jnt])
             s.dof_adr = int(model.jnt_dofadr[jnt])
+            first = model.body_geomadr[s.body_id]
+            s.visual_geom_ids = tuple(g for g in range(first, first + model.body_geomnum[s.body_id])
+                                      if model.geom_group[g] == physics.GROUP_VISUAL)
+            _show(model, s, s.active)
 
     def free_slots(self, category: str | None = None) -> list[PoolSlot]:
         return [s for s in self.slots if not s.active and (category is None or s.category == category)]
@@ -118,6 +130,7 @@ class ObjectPool:
         data.qpos[slot.qpos_adr + 3:slot.qpos_adr + 7] = np.asarray(quat_wxyz) / np.linalg.norm(quat_wxyz)
         data.qvel[slot.dof_adr:slot.dof_adr + 6] = 0.0
         model.tree_sleep_policy[model.body_treeid[slot.body_id]] = int(mujoco.mjtSleepPolicy.mjSLEEP_NEVER)
+        _show(model, slot, True)
         slot.instance_id = int(instance_id)
         slot.spawn_time_s = float(data.time)
 
@@ -127,4 +140,5 @@ class ObjectPool:
         data.qpos[slot.qpos_adr:slot.qpos_adr + 3] = slot.park_pos_m
         data.qpos[slot.qpos_adr + 3:slot.qpos_adr + 7] = slot.park_quat_wxyz
         data.qvel[slot.dof_adr:slot.dof_adr + 6] = 0.0
+        _show(model, slot, False)
         slot.instance_id = None

@@ -20,10 +20,12 @@ OBJECT_CONTYPE, OBJECT_CONAFFINITY = COLLIDE_WORLD | COLLIDE_PARKING, COLLIDE_WO
 PARKING_CONTYPE, PARKING_CONAFFINITY = 0, COLLIDE_PARKING
 VISUAL_CONTYPE, VISUAL_CONAFFINITY = 0, 0
 
-# Geom groups (for the viewer and for rendering): 0 static world, 1 visual meshes, 3 collision-only parts.
+# Geom groups (for the viewer and for rendering): 0 static world, 1 visual meshes, 3 collision-only parts,
+# 5 the visual meshes of parked objects (never rendered: it saves the renderer their triangles).
 GROUP_WORLD = 0
 GROUP_VISUAL = 1
 GROUP_COLLISION = 3
+GROUP_HIDDEN = 5
 
 
 def apply_physics_options(spec: mujoco.MjSpec, *, sleep: bool = True) -> None:

@@ -23,6 +23,7 @@ ISOLATION_GAP_M = 0.05
 TOUCH_GAP_RANGE_M = (0.001, 0.003)
 DROP_CLEARANCE_M = 0.003
 RAIL_CLEARANCE_M = 0.01
+STACK_RAIL_CLEARANCE_M = 0.04
 MIN_ARRIVAL_GAP_S = 0.5
 ENTRY_ZONE_M = 0.35
 """Length of belt at the upstream end where the stream places new objects."""
@@ -44,6 +45,23 @@ class Placement:
     slot: PoolSlot
     pos_m: np.ndarray
     quat_wxyz: np.ndarray
+    snug_toward: tuple[PoolSlot, np.ndarray] | None = None
+    """For touching clutter: the neighbour and the unit xy direction to slide toward it."""
+
+
+def _collision_geoms(model: mujoco.MjModel, slot: PoolSlot) -> range | list[int]:
+    first = model.body_geomadr[slot.body_id]
+    return [g for g in range(first, first + model.body_geomnum[slot.body_id]) if model.geom_contype[g] != 0]
+
+
+def min_distance_m(model: mujoco.MjModel, data: mujoco.MjData, a: PoolSlot, b: PoolSlot, cap_m: float = 0.3) -> float:
+    """Smallest signed distance between the collision geometry of two objects (negative: penetration)."""
+    fromto = np.zeros(6)
+    best = cap_m
+    for g1 in _collision_geoms(model, a):
+        for g2 in _collision_geoms(model, b):
+            best = min(best, mujoco.mj_geomDistance(model, data, g1, g2, cap_m, fromto))
+    return best
 
 
 class Spawner:
@@ -87,9 +105,11 @@ class Spawner:
                    attempts: int = 40) -> Placement | None:
         """Find a pose for `slot` in the belt strip x_range that respects the clutter level."""
         layout = self.layout
-        others = [self.world_aabb(data, s) for s in self.pool.active_slots()]
+        active = self.pool.active_slots()
+        others = [self.world_aabb(data, s) for s in active]
         clutter = self.config.clutter
         for _ in range(attempts):
+            toward = None
             quat = self._random_orientation(slot)
             lo, hi = slot.obj.aabb_m(quat)
             y_max = layout.half_width_m - RAIL_CLEARANCE_M
@@ -100,7 +120,9 @@ class Spawner:
             z_floor = layout.top_z_m - lo[2] + DROP_CLEARANCE_M
             if clutter != "isolated" and others and self.rng.random() < 0.8:
                 # Next to (touching) or on top of (overlapping) a random neighbour.
-                n_lo, n_hi = others[self.rng.integers(len(others))]
+                k = self.rng.integers(len(others))
+                n_lo, n_hi = others[k]
+                neighbour = active[k]
                 if clutter == "touching":
                     gap = self.rng.uniform(*TOUCH_GAP_RANGE_M)
                     side = self.rng.integers(4)
@@ -109,6 +131,7 @@ class Spawner:
                     x = (n_hi[0] + gap - lo[0], n_lo[0] - gap - hi[0], cx, cx)[side]
                     y = (cy, cy, n_hi[1] + gap - lo[1], n_lo[1] - gap - hi[1])[side]
                     z = z_floor
+                    toward = (neighbour, np.array(((-1, 0), (1, 0), (0, -1), (0, 1))[side], dtype=float))
                 else:
                     # Centre over the neighbour's footprint edge region so that part of it rests on the belt.
                     f = self.rng.uniform(0.3, 0.6)
@@ -124,16 +147,20 @@ class Spawner:
             new_lo, new_hi = np.array([x, y, 0.0]) + lo, np.array([x, y, 0.0]) + hi
             if z is None:
                 # Overlapping: rest above everything under the footprint.
-                tops = [o_hi[2] for o_lo, o_hi in others if self._xy_gap(new_lo, new_hi, o_lo, o_hi) < 0]
-                if not tops:
+                under = [(o_lo, o_hi) for o_lo, o_hi in others if self._xy_gap(new_lo, new_hi, o_lo, o_hi) < 0]
+                # Two layers at most, and never near a rail, so that piles do not topple off the belt.
+                if not under or any(o_lo[2] > layout.top_z_m + 0.01 for o_lo, _ in under):
                     continue
+                if max(abs(new_lo[1]), abs(new_hi[1])) > layout.half_width_m - STACK_RAIL_CLEARANCE_M:
+                    continue
+                tops = [o_hi[2] for _, o_hi in under]
                 z = max(max(tops) - lo[2] + DROP_CLEARANCE_M, z_floor)
                 ok = True
             else:
                 min_gap = ISOLATION_GAP_M if clutter == "isolated" else TOUCH_GAP_RANGE_M[0] * 0.99
                 ok = all(self._xy_gap(new_lo, new_hi, o_lo, o_hi) >= min_gap for o_lo, o_hi in others)
             if ok:
-                return Placement(slot, np.array([x, y, z]), quat)
+                return Placement(slot, np.array([x, y, z]), quat, toward)
         return None
 
     # --- spawning ------------------------------------------------------------------------------
@@ -159,7 +186,28 @@ class Spawner:
         self.pool.activate(model, data, slot, pos_m=placement.pos_m, quat_wxyz=placement.quat_wxyz,
                            instance_id=self.next_instance_id)
         self.next_instance_id += 1
+        if placement.snug_toward is not None:
+            self._snug(model, data, slot, *placement.snug_toward)
         return slot
+
+    def _snug(self, model: mujoco.MjModel, data: mujoco.MjData, slot: PoolSlot, neighbour: PoolSlot,
+              direction: np.ndarray) -> None:
+        """Slide a just-placed object toward its neighbour until their shapes are 1-3 mm apart."""
+        others = [s for s in self.pool.active_slots() if s is not slot]
+        adr = slot.qpos_adr
+        for _ in range(4):
+            mujoco.mj_kinematics(model, data)
+            d = min_distance_m(model, data, slot, neighbour)
+            target = self.rng.uniform(*TOUCH_GAP_RANGE_M)
+            if d <= TOUCH_GAP_RANGE_M[1] or d >= 0.29:
+                break
+            before = data.qpos[adr:adr + 2].copy()
+            data.qpos[adr:adr + 2] += direction * (d - target)
+            mujoco.mj_kinematics(model, data)
+            if any(min_distance_m(model, data, slot, o, 0.01) < TOUCH_GAP_RANGE_M[0] * 0.5 for o in others):
+                data.qpos[adr:adr + 2] = before  # it would hit something: stay where it was
+                break
+        mujoco.mj_kinematics(model, data)
 
     def populate(self, model: mujoco.MjModel, data: mujoco.MjData, n: int, x_range: tuple[float, float]) -> list[PoolSlot]:
         """Place up to `n` objects at once in the strip `x_range` (a scene for the camera)."""

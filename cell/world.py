@@ -213,8 +213,6 @@ def build_cell(config: CellConfig | None = None) -> Cell:
     set_belt_speed(model, config.conveyor.speed_mps)
     mujoco.mj_forward(model, data)
     spawner = Spawner(config.spawner, parts["pool"], parts["layout"], stream_rng(config.seed, STREAM_SPAWNER))
-    object_geoms = [g for s in parts["pool"].slots
-                    for g in range(model.body_geomadr[s.body_id], model.body_geomadr[s.body_id] + model.body_geomnum[s.body_id])
-                    if model.geom_contype[g] == 0]
+    object_geoms = [g for s in parts["pool"].slots for g in s.visual_geom_ids]
     appearance = AppearanceRandomizer(model, config.randomization, object_geoms)
     return Cell(config, model, data, parts["layout"], parts["bins"], robot, parts["pool"], spawner, appearance)
