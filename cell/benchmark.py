@@ -20,6 +20,8 @@ import mujoco
 import numpy as np
 
 from cell.camera import OverheadCamera
+from cell.cli import user_errors
+from cell.waste import load_catalog
 from cell.config import CellConfig
 from cell.world import build_cell
 
@@ -33,8 +35,9 @@ def _time_calls(fn, repeats: int) -> np.ndarray:
     return out
 
 
-def bench_physics(n_objects: int, steps: int, seed: int, belt_speed_mps: float) -> dict:
+def bench_physics(n_objects: int, steps: int, seed: int, belt_speed_mps: float, objects_dir: str | None = None) -> dict:
     cfg = CellConfig(seed=seed)
+    cfg.spawner.objects_dir = objects_dir
     cell = build_cell(cfg)
     # Spread over the whole belt so that N objects fit with the default (isolated) clutter.
     placed = cell.spawner.populate(cell.model, cell.data, n_objects, (cell.layout.start_x_m + 0.05, cell.layout.end_x_m - 0.3))
@@ -56,8 +59,9 @@ def bench_physics(n_objects: int, steps: int, seed: int, belt_speed_mps: float) 
             "contacts": int(d.ncon), "awake_trees": int(d.ntree_awake), "trees": int(m.ntree)}
 
 
-def bench_render(width: int, height: int, repeats: int, seed: int) -> dict:
+def bench_render(width: int, height: int, repeats: int, seed: int, objects_dir: str | None = None) -> dict:
     cfg = CellConfig(seed=seed)
+    cfg.spawner.objects_dir = objects_dir
     cfg.camera.width_px, cfg.camera.height_px = width, height
     cell = build_cell(cfg)
     cell.populate_view(10)
@@ -85,18 +89,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=3000, help="physics steps to time (default %(default)s)")
     parser.add_argument("--repeats", type=int, default=30, help="renders per measurement (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--objects-dir", default=None, metavar="DIR", help="spawn user meshes from DIR/catalog.json")
     parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")
     args = parser.parse_args(argv)
     if args.objects < 0 or args.steps < 100 or args.repeats < 1:
         parser.error("need --objects >= 0, --steps >= 100, --repeats >= 1")
     results = {"physics": [], "render": []}
+    with user_errors():
+        CellConfig(seed=args.seed).validate()
+        if args.objects_dir:
+            load_catalog(args.objects_dir)
     for speed in (0.0, 0.2):
-        r = bench_physics(args.objects, args.steps, args.seed, speed)
+        r = bench_physics(args.objects, args.steps, args.seed, speed, args.objects_dir)
         results["physics"].append(r)
         print(f"physics: {r['objects']} objects, belt {speed:.1f} m/s: mj_step median {r['step_us_median']:.1f} us "
               f"(p90 {r['step_us_p90']:.1f}), {r['contacts']} contacts, {r['awake_trees']}/{r['trees']} trees awake")
     for w, h in ((640, 480), (224, 224)):
-        r = bench_render(w, h, args.repeats, args.seed)
+        r = bench_render(w, h, args.repeats, args.seed, args.objects_dir)
         results["render"].append(r)
         print(f"render {r['size']}: rgb {r['rgb_ms_median']:.1f} ms, depth {r['depth_ms_median']:.1f} ms, "
               f"segmentation {r['segmentation_ms_median']:.1f} ms, all three {r['rgb+depth+segmentation_ms_median']:.1f} ms (medians)")
