@@ -1,12 +1,14 @@
 """Simulation options and collision bits shared by every model of the cell.
 
-The solver settings follow the friction-grasp recipe (shared/recipes/friction_grasp.xml):
+The solver settings (robots.apply_grasp_solver_options) follow the friction-grasp recipe (shared/recipes/friction_grasp.xml):
 2 ms steps, implicitfast, elliptic cones, impratio 10, Newton with a tight tolerance.
 """
 
 from __future__ import annotations
 
 import mujoco
+
+from robots import apply_grasp_solver_options
 
 TIMESTEP_S = 0.002
 
@@ -29,16 +31,8 @@ GROUP_HIDDEN = 5
 
 
 def apply_physics_options(spec: mujoco.MjSpec, *, sleep: bool = True) -> None:
-    """Set the solver options of the cell on `spec` (in place)."""
-    opt = spec.option
-    opt.timestep = TIMESTEP_S
-    opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    opt.impratio = 10.0
-    opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
-    opt.iterations = 100
-    opt.tolerance = 1e-8
-    opt.noslip_iterations = 0
+    """Set the solver options of the cell on `spec` (in place): the grasp recipe's, plus sleeping."""
+    apply_grasp_solver_options(spec)
+    assert spec.option.timestep == TIMESTEP_S
     if sleep:
-        opt.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
-    spec.compiler.degree = False
+        spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP

@@ -108,7 +108,7 @@ def apply_grasp_solver_options(spec: mujoco.MjSpec) -> None:
     """Set the friction-grasp recipe's solver options on ``spec`` (in place) and use radians.
 
     2 ms steps, implicitfast, elliptic cones, impratio 10, Newton, 100 iterations, tolerance 1e-8.
-    (The cell applies its own identical options; robots must not import cell.)
+    (The cell calls this and adds island sleeping; robots must not import cell.)
     """
     opt = spec.option
     opt.timestep = 0.002
