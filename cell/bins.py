@@ -71,8 +71,9 @@ def add_bins(spec: mujoco.MjSpec, bins: BinsConfig, conveyor: ConveyorConfig) ->
     out: dict[str, Bin] = {}
     sx, sy, depth = SORTING_BIN_SIZE_M
     top_z = conveyor.top_z_m - SORTING_BIN_TOP_BELOW_BELT_M
+    layout = bins.positions_xy_m or SORTING_BIN_XY_M
     for i, (name, cats) in enumerate(bins.groups.items()):
-        x, y = SORTING_BIN_XY_M[i]
+        x, y = layout[i]
         b = Bin(name, (x, y, top_z - depth), (sx, sy, depth), tuple(cats))
         _add_open_box(spec, b, BIN_COLOURS[i % len(BIN_COLOURS)])
         out[name] = b

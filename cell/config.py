@@ -70,6 +70,8 @@ def default_bins() -> dict[str, list[str]]:
 class BinsConfig:
     groups: dict[str, list[str]] = field(default_factory=default_bins)
     """Bin name -> categories sorted into it (one sorting bin per group, at most 4)."""
+    positions_xy_m: list[tuple[float, float]] | None = None
+    """Bin centres (x, y) in world metres, in the order of `groups`; None: the default layout beside the arm."""
 
     def bin_for_category(self, category: str) -> str | None:
         """The bin a category belongs in, or None (it goes to the residue bin)."""
@@ -132,6 +134,8 @@ class CellConfig:
                 raise ConfigError("the category mix gives every category weight 0")
         if len(self.bins.groups) > 4:
             raise ConfigError(f"at most 4 sorting bins fit beside the arm, got {len(self.bins.groups)}")
+        if self.bins.positions_xy_m is not None and len(self.bins.positions_xy_m) != len(self.bins.groups):
+            raise ConfigError(f"{len(self.bins.positions_xy_m)} bin positions given for {len(self.bins.groups)} bins")
         for name, cats in self.bins.groups.items():
             for cat in cats:
                 if cat not in CATEGORIES:

@@ -18,6 +18,7 @@ from cell.config import SpawnerConfig
 from cell.conveyor import ConveyorLayout
 from cell.object_pool import ObjectPool, PoolSlot
 from cell.waste import CATEGORIES
+from cell.waste.rotations import quat_multiply, yaw_quat
 
 ISOLATION_GAP_M = 0.05
 TOUCH_GAP_RANGE_M = (0.001, 0.003)
@@ -27,17 +28,6 @@ STACK_RAIL_CLEARANCE_M = 0.04
 MIN_ARRIVAL_GAP_S = 0.5
 ENTRY_ZONE_M = 0.35
 """Length of belt at the upstream end where the stream places new objects."""
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def yaw_quat(yaw_rad: float) -> np.ndarray:
-    return np.array([np.cos(yaw_rad / 2), 0.0, 0.0, np.sin(yaw_rad / 2)])
 
 
 @dataclass(frozen=True)
@@ -99,7 +89,7 @@ class Spawner:
     def _random_orientation(self, slot: PoolSlot) -> np.ndarray:
         rest = slot.obj.rest_quats_wxyz
         base = np.asarray(rest[self.rng.integers(len(rest))], dtype=float)
-        return quat_mul(yaw_quat(self.rng.uniform(-np.pi, np.pi)), base)
+        return quat_multiply(yaw_quat(self.rng.uniform(-np.pi, np.pi)), base)
 
     def _try_place(self, data: mujoco.MjData, slot: PoolSlot, x_range: tuple[float, float],
                    attempts: int = 40) -> Placement | None:

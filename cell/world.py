@@ -22,8 +22,10 @@ from cell.conveyor import ConveyorLayout, add_conveyor, belt_speed_mps, set_belt
 from cell.lighting import add_lights
 from cell.object_pool import ObjectPool, PoolSlot
 from cell.randomization import AppearanceRandomizer
+from cell.recorder import add_overview_camera
 from cell.spawner import Spawner, category_class_id
 from cell.waste import CATEGORIES, WasteObject, load_catalog, make_waste_object
+from cell.waste.rotations import quat_to_matrix
 from robots import HOME_Q_RAD, RobotNames, add_robot
 
 ROBOT_BASE_POS_M = (0.0, -0.45)
@@ -72,6 +74,7 @@ def build_spec(config: CellConfig, objects: list[WasteObject]) -> tuple[mujoco.M
     bins = add_bins(spec, config.bins, config.conveyor)
     add_lights(spec, belt_top_z_m=config.conveyor.top_z_m)
     add_overhead_camera(spec, config.camera, config.conveyor)
+    add_overview_camera(spec)
     # Arm on a pedestal; the base yaw points the arm's home pose at the belt.
     top = config.conveyor.top_z_m
     bx, by = ROBOT_BASE_POS_M
@@ -83,6 +86,15 @@ def build_spec(config: CellConfig, objects: list[WasteObject]) -> tuple[mujoco.M
     pool = ObjectPool.add_to_spec(spec, objects)
     return spec, {"layout": layout, "bins": bins, "robot": robot, "pool": pool}
 
+
+
+@dataclass(frozen=True)
+class RemovedObject:
+    index: int
+    """Pool slot index."""
+    instance_id: int
+    category: str
+    in_residue_bin: bool
 
 
 @dataclass
@@ -145,6 +157,22 @@ class Cell:
         mujoco.mj_forward(self.model, self.data)
         return slots
 
+    def in_view(self, p_world: np.ndarray, margin_m: float = 0.02) -> bool:
+        """Whether a point on the belt lies inside the camera's footprint on the belt (the pick zone)."""
+        cam = self.config.camera
+        half_y = cam.height_above_belt_m * np.tan(np.deg2rad(cam.fovy_deg) / 2)
+        half_x = half_y * cam.width_px / cam.height_px
+        return bool(abs(p_world[0] - cam.center_x_m) <= half_x - margin_m and abs(p_world[1]) <= half_y - margin_m
+                    and p_world[2] > self.layout.top_z_m - 0.01)
+
+    @property
+    def T_world_base(self) -> np.ndarray:
+        """Pose of the arm's base frame in the world (4x4)."""
+        T = np.eye(4)
+        T[:3, :3] = quat_to_matrix(np.asarray(ROBOT_BASE_QUAT))
+        T[:3, 3] = [*ROBOT_BASE_POS_M, self.layout.top_z_m]
+        return T
+
     def spawn_stream(self) -> PoolSlot | None:
         """Let the timed stream add an object at the upstream end if one is due."""
         slot = self.spawner.update(self.model, self.data)
@@ -152,15 +180,15 @@ class Cell:
             self._sync_camera_tables()
         return slot
 
-    def remove_fallen(self) -> list[PoolSlot]:
-        """Park objects that fell into the residue bin or onto the floor; return them."""
+    def remove_fallen(self) -> list[RemovedObject]:
+        """Park objects that fell into the residue bin or onto the floor; say which they were."""
         removed = []
         residue = self.bins[RESIDUE_BIN]
         for s in self.pool.active_slots():
             pos, _ = self.pool.pose(self.data, s)
             if residue.inside(pos) or pos[2] < 0.2:
+                removed.append(RemovedObject(s.index, s.instance_id, s.category, bool(residue.inside(pos))))
                 self.pool.park(self.model, self.data, s)
-                removed.append(s)
         if removed:
             self._sync_camera_tables()
         return removed

@@ -43,3 +43,19 @@ class TrajectoryDiscontinuityError(ControlError):
 
 class InterceptNotConvergedError(ControlError):
     """The fixed-point intercept of a moving target did not settle on an arrival time."""
+
+
+class PickPlanningError(ControlError):
+    """A pick could not be planned; ``reason`` says which kind of failure, the message where and why.
+
+    Reasons: ``"unreachable"`` (a pose of the pick, i.e. the pregrasp, grasp, lift or drop, is out of the
+    arm's reach, against a joint limit or needs a joint faster than its limit), ``"intercept"`` (the
+    object moves too fast for the arm to catch it), ``"trajectory"`` (ruckig could not plan a segment),
+    ``"invalid_request"`` (the request contradicts itself or the executor's state).
+    """
+
+    def __init__(self, message: str, *, reason: str, stage: str | None = None) -> None:
+        super().__init__(f"pick planning failed ({reason}{'' if stage is None else ', ' + stage}): {message}")
+        self.reason = reason
+        #: The part of the pick that failed: "pregrasp", "grasp", "lift", "drop", "transport", ... or None.
+        self.stage = stage

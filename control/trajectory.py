@@ -326,8 +326,9 @@ class JointTrajectory:
         return self.segments[i].at(t - self.start_times_s[i])
 
 
-TargetFn = Callable[[float], tuple[ArrayLike, ArrayLike]]
-"""Maps an arrival time T (s from now) to the joint target ``(q_rad, qd_rad_s)`` to be met at T."""
+TargetFn = Callable[[float], tuple[ArrayLike, ...]]
+"""Maps an arrival time T (s from now) to the joint target ``(q_rad, qd_rad_s)`` or
+``(q_rad, qd_rad_s, qdd_rad_s2)`` to be met at T (a missing acceleration means zero)."""
 
 
 def intercept_segment(
@@ -348,7 +349,8 @@ def intercept_segment(
     ``target_fn(T_k)`` at ``T = duration`` with ``|T - T_k| <= tol_s``, so the miss is at most the target's
     speed times ``tol_s``.
 
-    ``target_fn(T)`` returns the joint position and joint velocity of the target at time T (typically
+    ``target_fn(T)`` returns the joint position and joint velocity (and optionally the joint acceleration,
+    default zero) of the target at time T (typically
     :meth:`control.ik.TopDownIK.solve` at the belt's position at T and
     :func:`control.kinematics.joint_velocity_for_tcp_velocity` for the belt velocity).
 
@@ -361,9 +363,11 @@ def intercept_segment(
     T = 0.0
     history: list[float] = []
     for _ in range(max_iters):
-        q_target, qd_target = target_fn(T)
+        target = target_fn(T)
+        q_target, qd_target = target[0], target[1]
+        qdd_target = target[2] if len(target) > 2 else None
         segment = plan_segment(q_start=q_start, qd_start=qd_start, qdd_start=qdd_start,
-                               q_target=q_target, qd_target=qd_target, limits=limits)
+                               q_target=q_target, qd_target=qd_target, qdd_target=qdd_target, limits=limits)
         history.append(segment.duration_s)
         if abs(segment.duration_s - T) <= tol_s:
             return segment, segment.duration_s

@@ -1,0 +1,320 @@
+"""The episode loop: objects stream in, the planner finds grasps, the arm picks and sorts, metrics.
+
+Every physics step: the executor writes the arm's qpos and qvel from its trajectory and the finger
+controls, MuJoCo steps the objects, the stream spawns, and objects that fell off the belt are removed.
+A grasp has succeeded only if, 0.5 s after a 10 cm lift, the object touches both finger pads.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from cell.bins import RESIDUE_BIN
+from cell.config import CellConfig
+from cell.exceptions import ConfigError
+from cell.grasp import WorldGrasp
+from cell.metrics import EpisodeSummary
+from cell.planners import Planner, make_planner
+from cell.world import OBSERVE_Q_RAD, Cell, build_cell
+from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
+from robots import MAX_OPENING_M
+
+HOLD_CHECK_AFTER_LIFT_S = 0.5
+BIN_CHECK_AFTER_RELEASE_S = 0.6
+REPLAN_PERIOD_S = 0.1
+OPENING_MARGIN_M = 0.02
+"""The gripper opens this much wider than the object before descending."""
+
+
+def check_bins_reachable(cell: Cell) -> None:
+    """Raise ConfigError naming the first sorting bin whose drop point the arm cannot reach top-down."""
+    ik = TopDownIK()
+    for name, b in cell.bins.items():
+        if name == RESIDUE_BIN:
+            continue
+        res = ik.solve(position_m=b.drop_point_m, yaw_rad=0.0, q_start_rad=OBSERVE_Q_RAD, T_world_base=cell.T_world_base)
+        if not res.converged:
+            x, y, _ = b.center_m
+            raise ConfigError(f"bin {name!r} at ({x:.2f}, {y:.2f}) m is out of the arm's reach "
+                              f"({res.reason}); move it closer to the arm base at (0.00, -0.45)")
+
+
+@dataclass
+class EpisodeConfig:
+    planner: str = "oracle"
+    objects: int | None = 20
+    """Stop after this many objects have entered and left the belt (None: run for `duration_s`)."""
+    duration_s: float | None = None
+    """Simulated seconds to run (None: until `objects` are done)."""
+    targets: tuple[str, ...] | None = None
+    """Categories to pick; None: every category that has a sorting bin."""
+    max_sim_s: float = 1800.0
+
+
+@dataclass
+class Attempt:
+    object_id: int
+    category: str
+    grasp: WorldGrasp
+    plan: object
+    bin_name: str
+    t_start_s: float
+    held: bool | None = None
+    touched_at_close: bool = False
+    collision: bool = False
+    outcome: str | None = None
+    reason: str | None = None
+    t_end_s: float = 0.0
+    checked_bin: bool = False
+
+
+@dataclass
+class EpisodeState:
+    seen: set = field(default_factory=set)
+    targets_seen: set = field(default_factory=set)
+    last_skip: dict = field(default_factory=dict)  # object id -> reason it was skipped last
+    done_ids: set = field(default_factory=set)  # attempted objects (one attempt per object)
+    sorted_ids: set = field(default_factory=set)
+    planner_ms: list = field(default_factory=list)
+    cycles_s: list = field(default_factory=list)
+    timing: dict = field(default_factory=dict)
+
+
+class Episode:
+    """One run of the cell with a planner. Use `run()`, or `step()` for a viewer loop."""
+
+    def __init__(self, cell: Cell, planner: Planner, config: EpisodeConfig, *, events_path: Path | None = None):
+        self.cell = cell
+        self.planner = planner
+        self.config = config
+        bins = cell.config.bins
+        if config.targets is None:
+            self.targets = bins.target_categories
+        else:
+            self.targets = tuple(config.targets)
+        missing = [c for c in self.targets if bins.bin_for_category(c) is None]
+        if missing:
+            raise ConfigError(f"no sorting bin takes {', '.join(missing)}; add them to a bin group or drop them from the targets")
+        self.executor = PickExecutor(cell.model, cell.data, cell.robot, T_world_base=cell.T_world_base)
+        check_bins_reachable(cell)
+        self.summary = EpisodeSummary(planner=planner.name, seed=cell.config.seed, targets=list(self.targets),
+                                      conveyor_speed_mps=cell.belt_speed_mps)
+        self.state = EpisodeState()
+        self.attempt: Attempt | None = None
+        self.pending: list[Attempt] = []
+        self.events: list[dict] = []
+        self._events_file = open(events_path, "w") if events_path else None
+        self._next_plan_s = 0.0
+        self._spawned = 0
+        self._step_count = 0
+        self._pad_geoms = {cell.model.geom(n).id for n in cell.robot.pad_geoms}
+        self._hand_geoms = {cell.model.geom(n).id for n in cell.robot.collision_geoms}
+        self._static_geoms = {g for g in range(cell.model.ngeom) if cell.model.geom_bodyid[g] == 0}
+        self._wall_start = time.perf_counter()
+        self.on_step = None
+        """Optional callback(data) after every physics step (a recorder, a viewer)."""
+
+    # --- bookkeeping ----------------------------------------------------------------------------
+    def _log(self, attempt: Attempt) -> None:
+        ev = {"time_s": round(attempt.t_start_s, 4), "object_id": attempt.object_id, "category": attempt.category,
+              "grasp": attempt.grasp.to_dict(), "bin": attempt.bin_name, "outcome": attempt.outcome,
+              "reason": attempt.reason, "cycle_s": round(attempt.t_end_s - attempt.t_start_s, 4)}
+        self.events.append(ev)
+        if self._events_file:
+            self._events_file.write(json.dumps(ev) + "\n")
+            self._events_file.flush()
+
+    def _fail(self, attempt: Attempt, reason: str) -> None:
+        attempt.outcome, attempt.reason = "failure", reason
+        self.summary.failures[reason] += 1
+
+    def _observe_objects(self) -> None:
+        for s in self.cell.pool.active_slots():
+            pos, _ = self.cell.pool.pose(self.cell.data, s)
+            if self.cell.in_view(pos):
+                self.state.seen.add(s.instance_id)
+                if s.category in self.targets:
+                    self.state.targets_seen.add(s.instance_id)
+
+    # --- planning -------------------------------------------------------------------------------
+    def _try_start_pick(self) -> None:
+        cell = self.cell
+        out = self.planner.plan(cell, targets=self.targets)
+        self.state.planner_ms.append(sum(out.timing_ms.values()))
+        for k, v in out.timing_ms.items():
+            self.state.timing.setdefault(k, []).append(v)
+        v_belt = np.array([cell.belt_speed_mps, 0.0, 0.0])
+        for g in out.grasps:
+            if g.object_id in self.state.done_ids:
+                continue
+            if "no_grasp" in g.info or g.category not in self.targets:
+                self.state.last_skip[g.object_id] = "no_grasp"
+                continue
+            bin_name = cell.config.bins.bin_for_category(g.category)
+            request = PickRequest(
+                grasp_position_m=np.asarray(g.position_m, float), yaw_rad=g.yaw_rad,
+                opening_m=min(g.width_m + OPENING_MARGIN_M, MAX_OPENING_M), reference_time_s=g.time_s,
+                belt_velocity_mps=v_belt, drop_position_m=cell.bins[bin_name].drop_point_m,
+            )
+            try:
+                plan = self.executor.plan(request, now_s=cell.time_s)
+            except PickPlanningError:
+                self.state.last_skip[g.object_id] = "unreachable"
+                continue
+            self.executor.start(plan)
+            self.attempt = Attempt(g.object_id, g.category, g, plan, bin_name, cell.time_s)
+            self.state.done_ids.add(g.object_id)
+            self.summary.attempts += 1
+            return
+        self._next_plan_s = cell.time_s + REPLAN_PERIOD_S
+
+    # --- attempt monitoring ---------------------------------------------------------------------
+    def _hand_collides(self, body_id: int) -> bool:
+        """Whether palm or fingers touch anything but the target (belt, rails, other objects)."""
+        m, d = self.cell.model, self.cell.data
+        for c in d.contact[: d.ncon]:
+            g1, g2 = c.geom1, c.geom2
+            if g1 in self._hand_geoms and g2 not in self._hand_geoms:
+                other = g2
+            elif g2 in self._hand_geoms and g1 not in self._hand_geoms:
+                other = g1
+            else:
+                continue
+            if m.geom_bodyid[other] != body_id:
+                return True
+        return False
+
+    def _monitor(self) -> None:
+        a = self.attempt
+        cell, plan, t = self.cell, self.attempt.plan, self.cell.time_s
+        slot = cell.pool.slot_of_instance(a.object_id)
+        body = slot.body_id if slot else -1
+        if plan.t_start <= t <= plan.t_lifted and body >= 0 and self._hand_collides(body):
+            a.collision = True
+        if a.held is None and t >= plan.t_closed and not a.touched_at_close and body >= 0:
+            a.touched_at_close = any(pad_contacts(cell.model, cell.data, cell.robot, body))
+        if a.held is None and t >= plan.t_lifted + HOLD_CHECK_AFTER_LIFT_S:
+            left, right = pad_contacts(cell.model, cell.data, cell.robot, body) if body >= 0 else (False, False)
+            a.held = bool(left and right)
+            if a.held:
+                self.summary.grasp_successes += 1
+            else:
+                self._fail(a, "collision" if a.collision else ("slipped" if a.touched_at_close else "missed"))
+        if not self.executor.busy:
+            a.t_end_s = t
+            self.state.cycles_s.append(a.t_end_s - a.t_start_s)
+            if a.held is None:  # the plan ended before the hold check (a very short transport)
+                a.held = False
+                self._fail(a, "missed")
+            self.attempt = None
+            if a.held:
+                self.pending.append(a)
+            else:
+                self._log(a)
+
+    def _check_bins(self) -> None:
+        """Where did released objects land? Count them and take them out of the cell."""
+        cell, t = self.cell, self.cell.time_s
+        for a in list(self.pending):
+            if t < a.t_end_s + BIN_CHECK_AFTER_RELEASE_S:
+                continue
+            self.pending.remove(a)
+            slot = cell.pool.slot_of_instance(a.object_id)
+            landed = None
+            if slot is not None:
+                pos, _ = cell.pool.pose(cell.data, slot)
+                landed = next((name for name, b in cell.bins.items() if name != RESIDUE_BIN and b.inside(pos)), None)
+                cell.park(slot)
+            if landed is None:
+                self._fail(a, "dropped")
+            else:
+                self.summary.placed += 1
+                correct = cell.config.bins.bin_for_category(a.category) == landed
+                if correct:
+                    self.summary.sorted_correct += 1
+                    self.state.sorted_ids.add(a.object_id)
+                    a.outcome, a.reason = "sorted", None
+                else:
+                    self._fail(a, "wrong_bin")
+            self._log(a)
+
+    # --- loop -----------------------------------------------------------------------------------
+    def finished(self) -> bool:
+        cfg, cell = self.config, self.cell
+        if cell.time_s >= cfg.max_sim_s:
+            return True
+        if cfg.duration_s is not None and cell.time_s >= cfg.duration_s:
+            return self.attempt is None and not self.pending
+        if cfg.objects is not None:
+            return (self._spawned >= cfg.objects and not cell.pool.active_slots()
+                    and self.attempt is None and not self.pending)
+        return False
+
+    def _may_spawn(self) -> bool:
+        cfg = self.config
+        if cfg.objects is not None and self._spawned >= cfg.objects:
+            return False
+        return cfg.duration_s is None or self.cell.time_s < cfg.duration_s
+
+    def step(self) -> None:
+        """One physics step of the whole cell."""
+        cell = self.cell
+        if self._may_spawn() and cell.spawn_stream() is not None:
+            self._spawned += 1
+        if self.attempt is None and cell.time_s >= self._next_plan_s:
+            self._observe_objects()
+            self._try_start_pick()
+        self.executor.update()
+        mujoco.mj_step(cell.model, cell.data)
+        if self.attempt is not None:
+            self._monitor()
+        if self.pending:
+            self._check_bins()
+        self._step_count += 1
+        if self.on_step is not None:
+            self.on_step(cell.data)
+        if self._step_count % 25 == 0:  # every 50 ms: who is in view, who fell off
+            self._observe_objects()
+            for gone in cell.remove_fallen():
+                oid = gone.instance_id
+                if oid in self.state.targets_seen and oid not in self.state.done_ids:
+                    self.summary.failures[self.state.last_skip.get(oid, "timeout")] += 1
+
+    def run(self, *, progress: bool = True) -> EpisodeSummary:
+        cfg = self.config
+        total = cfg.duration_s if cfg.duration_s is not None else None
+        bar = tqdm(total=total if total else cfg.objects, unit="s" if total else "obj", disable=not progress,
+                   desc=f"episode ({self.planner.name})", leave=False)
+        last = 0
+        while not self.finished():
+            self.step()
+            now = int(self.cell.time_s) if total else self._left_count()
+            if now != last:
+                bar.update(now - last)
+                last = now
+        bar.close()
+        return self.close()
+
+    def _left_count(self) -> int:
+        return self._spawned - len(self.cell.pool.active_slots())
+
+    def close(self) -> EpisodeSummary:
+        s = self.summary
+        s.objects_seen = len(self.state.seen)
+        s.targets_seen = len(self.state.targets_seen)
+        s.objects_spawned = self._spawned
+        s.sim_seconds = self.cell.time_s
+        s.wall_seconds = time.perf_counter() - self._wall_start
+        s.timing_ms_median = {k: float(np.median(v)) for k, v in self.state.timing.items()}
+        s.finish(planner_ms=self.state.planner_ms, cycles_s=self.state.cycles_s)
+        if self._events_file:
+            self._events_file.close()
+            self._events_file = None
+        return s

@@ -1,0 +1,88 @@
+"""The oracle planner: grasps from ground-truth object poses and shapes.
+
+For each object it finds the horizontal direction across which the object's collision geometry is
+narrowest (the fingers close along it), centres the grasp on that extent, and grasps a few centimetres
+below the object's top, never so low that the pads touch the belt.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cell.grasp import WorldGrasp
+from cell.planners.base import PlanOutput
+from cell.waste.rotations import quat_to_matrix
+from robots import MAX_OPENING_M
+
+if TYPE_CHECKING:
+    from cell.world import Cell
+
+GRASP_DEPTH_BELOW_TOP_M = 0.03
+"""How far below the object's top the TCP (pad centre) goes."""
+PAD_CLEARANCE_ABOVE_BELT_M = 0.012
+"""Lowest TCP height above the belt: pads are 20 mm tall, so 2 mm stay between pad and belt."""
+WIDTH_MARGIN_M = 0.005
+"""A grasp needs this much opening beyond the object's width."""
+_ANGLES_RAD = np.deg2rad(np.arange(0.0, 180.0, 2.0))
+_DIRECTIONS = np.stack([np.cos(_ANGLES_RAD), np.sin(_ANGLES_RAD), np.zeros_like(_ANGLES_RAD)], axis=1)
+
+
+def wrap_half_turn(angle_rad: float) -> float:
+    """Wrap to [-pi/2, pi/2): a parallel gripper is symmetric under a half turn."""
+    return float((angle_rad + np.pi / 2) % np.pi - np.pi / 2)
+
+
+def ground_truth_grasp(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_top_z_m: float,
+                       time_s: float, object_id: int, category: str) -> WorldGrasp | None:
+    """The oracle's grasp on one object, or None if it is wider than the gripper everywhere."""
+    R = quat_to_matrix(np.asarray(quat_wxyz, dtype=float))
+    coarse = obj.support_m(_DIRECTIONS @ R) + obj.support_m(-_DIRECTIONS @ R)
+    # Refine around the coarse minimum (a long object's width grows fast with the angle error).
+    fine_rad = _ANGLES_RAD[int(np.argmin(coarse))] + np.deg2rad(np.arange(-2.0, 2.0001, 0.05))
+    dirs = np.stack([np.cos(fine_rad), np.sin(fine_rad), np.zeros_like(fine_rad)], axis=1)
+    d_obj = dirs @ R  # world directions in the object frame (rows R^T u)
+    h_plus, h_minus = obj.support_m(d_obj), obj.support_m(-d_obj)
+    widths = h_plus + h_minus
+    k = int(np.argmin(widths))
+    width = float(widths[k])
+    if width + WIDTH_MARGIN_M > MAX_OPENING_M:
+        return None
+    u = dirs[k]
+    centre_u = 0.5 * (h_plus[k] - h_minus[k])  # offset of the extent's middle from the COM along u
+    top_z = pos_m[2] + float(obj.support_m((np.array([0.0, 0.0, 1.0]) @ R)[None])[0])
+    z = max(top_z - GRASP_DEPTH_BELOW_TOP_M, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
+    z = min(z, top_z - 0.005)
+    p = np.asarray(pos_m, dtype=float) + centre_u * u
+    p[2] = z
+    # Fingers close along (sin yaw, -cos yaw): yaw = angle(u) + pi/2.
+    yaw = wrap_half_turn(float(fine_rad[k]) + np.pi / 2)
+    quality = float(np.clip(1.0 - width / MAX_OPENING_M, 0.0, 1.0))
+    return WorldGrasp(p, yaw, width, quality, category, time_s, object_id)
+
+
+class OraclePlanner:
+    """Grasps from ground truth: knows every object's pose and shape exactly."""
+
+    name = "oracle"
+
+    def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
+        t0 = time.perf_counter()
+        grasps = []
+        for slot in cell.pool.active_slots():
+            if slot.category not in targets:
+                continue
+            pos, quat = cell.pool.pose(cell.data, slot)
+            if not cell.in_pick_zone(pos):
+                continue
+            g = ground_truth_grasp(slot.obj, pos, quat, belt_top_z_m=cell.layout.top_z_m, time_s=cell.time_s,
+                                   object_id=slot.instance_id, category=slot.category)
+            if g is None:
+                grasps.append(WorldGrasp(pos, 0.0, float("inf"), 0.0, slot.category, cell.time_s, slot.instance_id,
+                                         info={"no_grasp": "wider than the gripper"}))
+            else:
+                grasps.append(g)
+        grasps.sort(key=lambda g: -g.position_m[0])  # most downstream first: it leaves soonest
+        return PlanOutput(grasps, {"plan": (time.perf_counter() - t0) * 1e3})

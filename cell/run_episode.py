@@ -1,0 +1,82 @@
+"""Run one episode of the waste-sorting cell and report how well it sorted.
+
+    python -m cell.run_episode --planner oracle --objects 40 --conveyor-speed 0.1 --seed 0
+
+Headless by default. Writes DIR/summary.json (metrics), DIR/events.jsonl (one line per attempt) and
+prints a summary table. `--record PATH.mp4` also films the episode from an overview camera.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import cell  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
+from cell.api import run_episode
+from cell.cli import add_cell_arguments, config_from_args, user_errors
+from cell.episode import EpisodeConfig
+from cell.exceptions import ConfigError
+from cell.planners import COMING_PLANNERS, PLANNERS
+from cell.waste import CATEGORIES
+
+
+def parse_targets(text: str | None) -> tuple[str, ...] | None:
+    """'all' -> every category; 'a,b' -> those; None -> the categories that have a sorting bin."""
+    if text is None:
+        return None
+    if text.strip() == "all":
+        return CATEGORIES
+    names = tuple(t.strip() for t in text.split(",") if t.strip())
+    unknown = [n for n in names if n not in CATEGORIES]
+    if unknown or not names:
+        raise ConfigError(f"unknown target categor{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown) or text!r}; "
+                          f"valid: all, {', '.join(CATEGORIES)}")
+    return names
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cell.run_episode", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--planner", default="oracle", metavar="NAME",
+                        help=f"grasp planner: {', '.join([*PLANNERS, *COMING_PLANNERS])} (default %(default)s)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--objects", type=int, default=None, metavar="N",
+                       help="run until N objects have come down the belt (default 20)")
+    group.add_argument("--duration", type=float, default=None, metavar="S", help="run for S simulated seconds")
+    parser.add_argument("--targets", default=None, metavar="CATS",
+                        help="comma-separated categories to pick, or 'all' (default: those with a sorting bin)")
+    parser.add_argument("--arrival-rate", type=float, default=None, metavar="PER_S",
+                        help="mean objects per second entering the belt (default 0.4)")
+    parser.add_argument("--record", default=None, metavar="PATH.mp4", help="film the episode to an MP4 file")
+    parser.add_argument("--out", default="out/episode", metavar="DIR", help="output directory (default %(default)s)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_cell_arguments(parser)
+    args = parser.parse_args(argv)
+    if args.objects is not None and args.objects < 1:
+        parser.error("--objects must be >= 1")
+    if args.duration is not None and args.duration <= 0:
+        parser.error("--duration must be > 0 seconds")
+    with user_errors():
+        cfg = config_from_args(args)
+        if args.arrival_rate is not None:
+            cfg.spawner.arrival_rate_per_s = args.arrival_rate
+            cfg.validate()
+        episode_cfg = EpisodeConfig(
+            planner=args.planner,
+            objects=args.objects if args.duration is None else None,
+            duration_s=args.duration,
+            targets=parse_targets(args.targets),
+        )
+        if episode_cfg.objects is None and episode_cfg.duration_s is None:
+            episode_cfg.objects = 20
+        summary = run_episode(cfg, episode_cfg, out_dir=Path(args.out), record_path=args.record,
+                              progress=not args.quiet and sys.stderr.isatty())
+    print(summary.table())
+    print(f"wrote {args.out}/summary.json and {args.out}/events.jsonl" + (f" and {args.record}" if args.record else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
