@@ -45,7 +45,7 @@ def add_conveyor(spec: mujoco.MjSpec, config: ConveyorConfig) -> ConveyorLayout:
         size=[length / 2, hw + 0.02, BELT_THICKNESS_M / 2], pos=[cx, 0.0, config.top_z_m - BELT_THICKNESS_M / 2],
         material=belt_mat.name, friction=[config.friction, 0.005, 0.0001],
         contype=physics.STATIC_CONTYPE, conaffinity=physics.STATIC_CONAFFINITY, group=physics.GROUP_WORLD,
-        surfacevel=[config.speed_mps, 0, 0, 0, 0, 0],
+        surfacevel=[config.speed_mps, 0, 0, 0, 0, 0], solref=list(physics.STATIC_SOLREF),
     )
     rail_t = 0.015
     for side, sign in (("left", 1.0), ("right", -1.0)):

@@ -20,6 +20,8 @@ COLLIDE_PARKING = 2  # the hidden shelf where unused object bodies sleep
 STATIC_CONTYPE, STATIC_CONAFFINITY = COLLIDE_WORLD, COLLIDE_WORLD
 OBJECT_CONTYPE, OBJECT_CONAFFINITY = COLLIDE_WORLD | COLLIDE_PARKING, COLLIDE_WORLD
 PARKING_CONTYPE, PARKING_CONAFFINITY = 0, COLLIDE_PARKING
+# Stiff static surfaces (the objects use the same): a heavy object on a light one does not sink in.
+STATIC_SOLREF = (0.01, 1.0)
 VISUAL_CONTYPE, VISUAL_CONAFFINITY = 0, 0
 
 # Geom groups (for the viewer and for rendering): 0 static world, 1 visual meshes, 3 collision-only parts,

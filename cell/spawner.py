@@ -25,6 +25,7 @@ TOUCH_GAP_RANGE_M = (0.001, 0.003)
 DROP_CLEARANCE_M = 0.003
 RAIL_CLEARANCE_M = 0.01
 STACK_RAIL_CLEARANCE_M = 0.04
+MAX_STACK_MASS_RATIO = 5.0
 MIN_ARRIVAL_GAP_S = 0.5
 ENTRY_ZONE_M = 0.35
 """Length of belt at the upstream end where the stream places new objects."""
@@ -137,9 +138,14 @@ class Spawner:
             new_lo, new_hi = np.array([x, y, 0.0]) + lo, np.array([x, y, 0.0]) + hi
             if z is None:
                 # Overlapping: rest above everything under the footprint.
-                under = [(o_lo, o_hi) for o_lo, o_hi in others if self._xy_gap(new_lo, new_hi, o_lo, o_hi) < 0]
+                under_idx = [i for i, (o_lo, o_hi) in enumerate(others) if self._xy_gap(new_lo, new_hi, o_lo, o_hi) < 0]
+                under = [others[i] for i in under_idx]
                 # Two layers at most, and never near a rail, so that piles do not topple off the belt.
                 if not under or any(o_lo[2] > layout.top_z_m + 0.01 for o_lo, _ in under):
+                    continue
+                # Nothing much heavier on top of something light (a 2 g foam chip under a glass bottle
+                # would be squeezed into the belt by MuJoCo's soft contacts).
+                if any(slot.obj.mass_kg > MAX_STACK_MASS_RATIO * active[i].obj.mass_kg for i in under_idx):
                     continue
                 if max(abs(new_lo[1]), abs(new_hi[1])) > layout.half_width_m - STACK_RAIL_CLEARANCE_M:
                     continue

@@ -6,7 +6,9 @@ perception maps is its index in `CATEGORIES` plus one (0 is background).
 All lengths are metres, masses kilograms, colours 8-bit sRGB. Sizes are outer dimensions of the object as
 it is thrown away (empty containers, used tape rolls). Sizes of the pick targets are bounded so that in
 every rest pose some horizontal width is at most `PICK_TARGET_MAX_WIDTH_M` (the 85 mm gripper closes on
-it with 5 mm to spare).
+it with 5 mm to spare). The other categories are sized so that nearly all of them fit the gripper too
+(small mugs, children's shoes, narrow tape rolls, hand-sized foam and toys), so that `--targets all`
+can pick everything: the cell models a line sorting small household waste.
 """
 
 from __future__ import annotations
@@ -205,8 +207,8 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             material="stoneware / porcelain",
             pick_target=False,
             hollow=True,  # mug with a handle, open top
-            sizes={"radius": (0.036, 0.045), "height": (0.080, 0.110), "handle_span": (0.030, 0.045)},
-            mass_range_kg=(0.25, 0.40),
+            sizes={"radius": (0.028, 0.036), "height": (0.065, 0.095), "handle_span": (0.025, 0.038)},
+            mass_range_kg=(0.12, 0.30),
             sliding_friction_range=(0.35, 0.50),
             palette_rgb=((245, 245, 240), (30, 60, 120), (180, 40, 40), (60, 60, 60), (230, 180, 60)),
             rest_poses=("upright", "lying"),
@@ -231,8 +233,10 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             material="expanded polystyrene",
             pick_target=False,
             hollow=False,
-            sizes={"size": (0.04, 0.16)},
-            mass_range_kg=(0.002, 0.020),
+            sizes={"size": (0.035, 0.076)},
+            # Dense packaging foam; lighter chips get squeezed into the belt under heavy objects
+            # by MuJoCo's mass-scaled soft contacts.
+            mass_range_kg=(0.006, 0.015),
             sliding_friction_range=(0.50, 0.80),
             palette_rgb=((245, 245, 240), (235, 235, 225), (225, 230, 235)),
             rest_poses=("stable",),
@@ -244,8 +248,8 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             material="adhesive tape on a cardboard core",
             pick_target=False,
             hollow=True,  # annulus with a through hole
-            sizes={"inner_radius": (0.012, 0.038), "roll_thickness": (0.006, 0.025), "width": (0.012, 0.050)},
-            mass_range_kg=(0.010, 0.250),
+            sizes={"inner_radius": (0.012, 0.026), "roll_thickness": (0.005, 0.012), "width": (0.012, 0.050)},
+            mass_range_kg=(0.010, 0.120),
             sliding_friction_range=(0.40, 0.70),
             palette_rgb=((200, 170, 120), (230, 225, 200), (90, 70, 50), (40, 40, 40), (200, 200, 190)),
             rest_poses=("flat", "on_edge"),
@@ -257,8 +261,8 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             material="leather / textile / rubber sole",
             pick_target=False,
             hollow=False,  # modelled closed (no foot opening)
-            sizes={"length": (0.22, 0.30), "width": (0.080, 0.110), "height": (0.080, 0.130)},
-            mass_range_kg=(0.25, 0.70),
+            sizes={"length": (0.16, 0.24), "width": (0.058, 0.070), "height": (0.050, 0.066)},
+            mass_range_kg=(0.15, 0.40),
             sliding_friction_range=(0.60, 0.90),
             palette_rgb=((30, 30, 30), (240, 240, 240), (120, 70, 40), (40, 60, 120), (160, 30, 30)),
             rest_poses=("stable",),
@@ -270,8 +274,8 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             material="plastic",
             pick_target=False,
             hollow=False,  # a union of convex pieces (concave overall, collides piece by piece)
-            sizes={"size": (0.05, 0.16)},
-            mass_range_kg=(0.020, 0.250),
+            sizes={"size": (0.05, 0.09)},
+            mass_range_kg=(0.020, 0.150),
             sliding_friction_range=(0.35, 0.60),
             palette_rgb=((230, 40, 40), (40, 90, 220), (250, 210, 30), (40, 170, 70), (250, 130, 30),
                          (160, 60, 180)),

@@ -139,7 +139,7 @@ def test_pick_targets_fit_an_85mm_gripper_in_every_rest_pose() -> None:
 
 
 def test_sizes_masses_and_frictions_lie_in_the_category_ranges() -> None:
-    """Masses and sliding friction are drawn inside each category's ranges; shoes are 22-30 cm long."""
+    """Masses and sliding friction are drawn inside each category's ranges; shoes are 16-24 cm long."""
     for category in CATEGORIES:
         props = category_properties(category)
         for seed in range(10):
@@ -152,7 +152,7 @@ def test_sizes_masses_and_frictions_lie_in_the_category_ranges() -> None:
             assert set(obj.rest_pose_names) <= set(props.rest_poses), f"{category}: {obj.rest_pose_names}"
             if category == "shoe":
                 lo_m, hi_m = obj.aabb_m()
-                assert 0.22 <= (hi_m - lo_m).max() <= 0.31
+                assert 0.16 <= (hi_m - lo_m).max() <= 0.25
 
 
 def test_the_origin_is_the_centre_of_mass_of_the_visual_mesh() -> None:
