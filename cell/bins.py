@@ -15,6 +15,9 @@ from cell import physics
 from cell.config import BinsConfig, ConveyorConfig
 
 RESIDUE_BIN = "residue"
+REJECT_BIN = "reject"
+"""Takes picked objects of categories that have no sorting bin (when the targets include them)."""
+REJECT_BIN_XY_M = (0.0, -1.10)
 WALL_THICKNESS_M = 0.01
 
 # Sorting bin centres (x, y) in world metres, in the order the bins are listed in the config;
@@ -67,7 +70,7 @@ def _add_open_box(spec: mujoco.MjSpec, b: Bin, rgba) -> None:
 
 
 def add_bins(spec: mujoco.MjSpec, bins: BinsConfig, conveyor: ConveyorConfig) -> dict[str, Bin]:
-    """Add one sorting bin per group in `bins` and the residue bin; return them by name."""
+    """Add one sorting bin per group in `bins`, the reject bin and the residue bin; return them by name."""
     out: dict[str, Bin] = {}
     sx, sy, depth = SORTING_BIN_SIZE_M
     top_z = conveyor.top_z_m - SORTING_BIN_TOP_BELOW_BELT_M
@@ -77,6 +80,9 @@ def add_bins(spec: mujoco.MjSpec, bins: BinsConfig, conveyor: ConveyorConfig) ->
         b = Bin(name, (x, y, top_z - depth), (sx, sy, depth), tuple(cats))
         _add_open_box(spec, b, BIN_COLOURS[i % len(BIN_COLOURS)])
         out[name] = b
+    reject = Bin(REJECT_BIN, (*REJECT_BIN_XY_M, top_z - depth), (sx, sy, depth), ())
+    _add_open_box(spec, reject, (0.5, 0.2, 0.2))
+    out[REJECT_BIN] = reject
     # Residue bin: catches everything that falls off the downstream end.
     rx = conveyor.end_x_m + 0.25
     r_depth = 0.3

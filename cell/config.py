@@ -73,12 +73,12 @@ class BinsConfig:
     positions_xy_m: list[tuple[float, float]] | None = None
     """Bin centres (x, y) in world metres, in the order of `groups`; None: the default layout beside the arm."""
 
-    def bin_for_category(self, category: str) -> str | None:
-        """The bin a category belongs in, or None (it goes to the residue bin)."""
+    def bin_for_category(self, category: str) -> str:
+        """The bin a picked object of `category` belongs in: its sorting bin, else the reject bin."""
         for name, cats in self.groups.items():
             if category in cats:
                 return name
-        return None
+        return "reject"
 
     @property
     def target_categories(self) -> tuple[str, ...]:
@@ -132,6 +132,8 @@ class CellConfig:
                     raise ConfigError(f"category weight for {cat!r} must be >= 0, got {w}")
             if sum(sp.category_mix.values()) <= 0:
                 raise ConfigError("the category mix gives every category weight 0")
+        if "reject" in self.bins.groups or "residue" in self.bins.groups:
+            raise ConfigError("bin names 'reject' and 'residue' are reserved")
         if len(self.bins.groups) > 4:
             raise ConfigError(f"at most 4 sorting bins fit beside the arm, got {len(self.bins.groups)}")
         if self.bins.positions_xy_m is not None and len(self.bins.positions_xy_m) != len(self.bins.groups):

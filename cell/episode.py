@@ -24,6 +24,7 @@ from cell.metrics import EpisodeSummary
 from cell.planners import Planner, make_planner
 from cell.world import OBSERVE_Q_RAD, Cell, build_cell
 from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
+from cell.waste import CATEGORIES, OTHER_CATEGORY
 from robots import MAX_OPENING_M
 
 HOLD_CHECK_AFTER_LIFT_S = 0.5
@@ -99,9 +100,10 @@ class Episode:
             self.targets = bins.target_categories
         else:
             self.targets = tuple(config.targets)
-        missing = [c for c in self.targets if bins.bin_for_category(c) is None]
-        if missing:
-            raise ConfigError(f"no sorting bin takes {', '.join(missing)}; add them to a bin group or drop them from the targets")
+        unknown = [c for c in self.targets if c not in CATEGORIES and c != OTHER_CATEGORY]
+        if unknown:
+            raise ConfigError(f"unknown target categor{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown)}; "
+                              f"valid: {', '.join(CATEGORIES)}")
         self.executor = PickExecutor(cell.model, cell.data, cell.robot, T_world_base=cell.T_world_base)
         check_bins_reachable(cell)
         self.summary = EpisodeSummary(planner=planner.name, seed=cell.config.seed, targets=list(self.targets),

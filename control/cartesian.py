@@ -56,7 +56,7 @@ START_POSE_TOL_M: Final[float] = 2e-3
 START_POSE_TOL_RAD: Final[float] = float(np.deg2rad(2.0))
 #: Time step (s) of the finite difference that gives ``Jdot qd``.
 _JDOT_STEP_S: Final[float] = 1e-5
-#: At most this many re-timings when a line would exceed a joint acceleration limit.
+#: At most this many re-timings when a line would exceed a joint velocity or acceleration limit.
 _MAX_RESCALES: Final[int] = 4
 
 
@@ -317,13 +317,13 @@ class StationarySegment:
 
 
 # --- planning ------------------------------------------------------------------------------------------------
-def _axial_profile(dz_m: float, limits: AxialLimits, scale: float) -> ruckig.Trajectory:
+def _axial_profile(dz_m: float, limits: AxialLimits, v_scale: float, a_scale: float) -> ruckig.Trajectory:
     otg, inp, traj = ruckig.Ruckig(1), ruckig.InputParameter(1), ruckig.Trajectory(1)
     inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
     inp.target_position, inp.target_velocity, inp.target_acceleration = [float(dz_m)], [0.0], [0.0]
-    inp.max_velocity = [limits.velocity_mps]
-    inp.max_acceleration = [limits.acceleration_mps2 * scale]
-    inp.max_jerk = [limits.jerk_mps3 * scale**1.5]
+    inp.max_velocity = [limits.velocity_mps * v_scale]
+    inp.max_acceleration = [limits.acceleration_mps2 * a_scale]
+    inp.max_jerk = [limits.jerk_mps3 * a_scale**1.5]
     result = otg.calculate(inp, traj)
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise TrajectoryPlanningError(f"ruckig found no axial profile for dz = {dz_m} m ({result.name})",
@@ -391,10 +391,10 @@ def _belt_frame_motion(
     v_base = R_bw @ v_world
     ez_base = R_bw @ np.array([0.0, 0.0, 1.0])
 
-    scale = 1.0
+    v_scale = a_scale = 1.0
     for _ in range(_MAX_RESCALES + 1):
         if duration_s is None:
-            profile = _axial_profile(dz_m, limits, scale) if dz_m != 0.0 else None
+            profile = _axial_profile(dz_m, limits, v_scale, a_scale) if dz_m != 0.0 else None
             total = float(profile.duration) if profile is not None else 0.0
         else:
             profile, total = None, float(duration_s)
@@ -424,20 +424,28 @@ def _belt_frame_motion(
             if i + 1 < m:
                 h = times[i + 1] - times[i]
                 q_guess = q_i + qd[i] * h + 0.5 * qdd[i] * h * h
-        over_v = np.max(np.abs(qd) / joint_limits.velocity_rad_s[None, :])
-        if over_v > 1.0:
-            j = int(np.argmax(np.max(np.abs(qd) / joint_limits.velocity_rad_s[None, :], axis=0)))
-            raise TrajectoryPlanningError(
-                f"the belt-frame line needs joint {j} at {np.max(np.abs(qd[:, j])):.2f} rad/s, above its "
-                f"{joint_limits.velocity_rad_s[j]:.2f} rad/s limit (near a singularity): grasp closer to the base"
-            )
+        over_v = float(np.max(np.abs(qd) / joint_limits.velocity_rad_s[None, :]))
         over_a = float(np.max(np.abs(qdd) / joint_limits.acceleration_rad_s2[None, :]))
-        if over_a <= 1.0 or profile is None:
+        if over_v <= 1.0 and (over_a <= 1.0 or profile is None):
             break
-        scale /= over_a * 1.05  # slow the axial profile down until the joints stay within their limits
-    else:
+        if profile is None:  # a hold cannot go slower than the belt
+            break
+        # Slow the axial profile down until the joints stay within their limits (near the base, a vertical
+        # TCP line needs fast elbow and wrist-1 motion).
+        if over_v > 1.0:
+            v_scale /= over_v * 1.05
+        if over_a > 1.0:
+            a_scale /= over_a * 1.05
+    if over_v > 1.0:
+        j = int(np.argmax(np.max(np.abs(qd) / joint_limits.velocity_rad_s[None, :], axis=0)))
         raise TrajectoryPlanningError(
-            "the belt-frame line exceeds the joint acceleration limits even when slowed down: grasp closer to the base"
+            f"the belt-frame line needs joint {j} at {np.max(np.abs(qd[:, j])):.2f} rad/s, above its "
+            f"{joint_limits.velocity_rad_s[j]:.2f} rad/s limit (near a singularity): grasp further from the base"
+        )
+    if over_a > 1.0 and profile is not None:
+        raise TrajectoryPlanningError(
+            "the belt-frame line exceeds the joint acceleration limits even when slowed down: grasp further "
+            "from the base"
         )
     return BeltFrameSegment(times_s=times, q_rad=q, qd_rad_s=qd, qdd_rad_s2=qdd, p_tcp_world_m=p_world,
                             R_world_tcp=R_world, belt_velocity_mps=v_world, dz_m=float(dz_m))
@@ -460,8 +468,8 @@ def belt_frame_line(
 
     ``p_tcp(t) = p_start + belt_velocity * t + (0, 0, s(t))`` with ``s`` a rest-to-rest ruckig profile
     from 0 to ``dz_m`` under ``limits``; the TCP rotation stays that of ``q_start``. If the joints would
-    exceed ``joint_limits``' accelerations, the axial profile is slowed down (acceleration scaled by
-    ``k``, jerk by ``k^1.5``) until they do not.
+    exceed ``joint_limits``' velocities or accelerations, the axial profile is slowed down (axial
+    velocity, or acceleration by ``k`` and jerk by ``k^1.5``) until they do not.
 
     Args:
         ik: The arm's top-down IK (its ``arm`` selects the kinematics).
@@ -473,13 +481,12 @@ def belt_frame_line(
         belt_velocity_mps: Belt velocity (world, m/s), shape (3,).
         T_world_base: Arm mount (4x4); None = identity.
         limits: Axial velocity/acceleration/jerk limits.
-        joint_limits: Joint limits the samples are checked against (velocity: error; acceleration:
-            re-timing).
+        joint_limits: Joint velocity and acceleration limits the samples must keep (by re-timing).
         sample_period_s: Sample period (s); keep it at the physics step.
 
     Raises:
         IKFailedError: a sample is out of reach or beyond a joint limit (``reason`` says which).
-        TrajectoryPlanningError: a joint would exceed its velocity limit (near a singularity).
+        TrajectoryPlanningError: a joint would exceed its limits even after re-timing (near a singularity).
         ValueError: ``q_start`` is not at the start pose, or an argument is malformed.
     """
     return _belt_frame_motion(ik=ik, q_start=q_start, p_start_world=p_start_world, yaw_rad=yaw_rad, dz_m=dz_m,

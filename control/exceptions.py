@@ -49,9 +49,11 @@ class PickPlanningError(ControlError):
     """A pick could not be planned; ``reason`` says which kind of failure, the message where and why.
 
     Reasons: ``"unreachable"`` (a pose of the pick, i.e. the pregrasp, grasp, lift or drop, is out of the
-    arm's reach, against a joint limit or needs a joint faster than its limit), ``"intercept"`` (the
-    object moves too fast for the arm to catch it), ``"trajectory"`` (ruckig could not plan a segment),
-    ``"invalid_request"`` (the request contradicts itself or the executor's state).
+    arm's reach, against a joint limit or needs a joint faster than its limit: pick earlier, i.e. further
+    upstream, or choose another drop point), ``"intercept"`` (the object moves too fast for the arm to
+    catch it), ``"trajectory"`` (ruckig could not plan a segment, or a swing would sag towards the belt),
+    ``"stale_plan"`` (the plan was made from another arm state than the executor's: re-plan with
+    ``now_s=data.time`` just before starting it).
     """
 
     def __init__(self, message: str, *, reason: str, stage: str | None = None) -> None:
