@@ -1,9 +1,11 @@
-"""Benchmark the cell: physics step time with N objects and camera render times.
+"""Benchmark the cell: physics, rendering, motion planning and a whole oracle episode.
 
-    python -m cell.benchmark [--objects 10] [--steps 2000] [--json out/benchmark.json]
+    python -m cell.benchmark [--objects 10] [--steps 3000] [--json out/benchmark.json]
 
-Prints medians (and p90) over repeated runs on this machine. Targets from the project's issue:
-step under 100 us with 10 objects; RGB + depth + segmentation at 640x480 under 40 ms.
+Prints medians (and p90) on this machine. Targets from the project's issues: mj_step under 100 us with
+10 objects; RGB + depth + segmentation at 640x480 under 40 ms; IK at most 1 ms median per target;
+ruckig at most 20 us per segment; an oracle episode at 0.1 m/s headless at least 5x real time and at
+least 20 picks per simulated minute.
 """
 
 from __future__ import annotations
@@ -82,6 +84,20 @@ def bench_render(width: int, height: int, repeats: int, seed: int, objects_dir: 
     return res
 
 
+def bench_episode(seed: int, n_objects: int) -> dict:
+    """A headless oracle episode with a stream dense enough to keep the arm busy."""
+    from cell.api import EpisodeConfig, run_episode
+    from cell.waste import CATEGORIES
+
+    cfg = CellConfig(seed=seed)
+    cfg.conveyor.speed_mps = 0.1
+    cfg.spawner.arrival_rate_per_s = 0.6
+    s = run_episode(cfg, EpisodeConfig(planner="oracle", objects=n_objects, targets=CATEGORIES))
+    return {"objects": n_objects, "arrival_rate_per_s": 0.6, "real_time_factor": s.real_time_factor,
+            "picks_per_minute": s.picks_per_minute, "cycle_s_median": s.cycle_s_median,
+            "grasp_success_rate": s.grasp_success_rate, "sim_seconds": s.sim_seconds, "wall_seconds": s.wall_seconds}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cell.benchmark", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -89,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=3000, help="physics steps to time (default %(default)s)")
     parser.add_argument("--repeats", type=int, default=30, help="renders per measurement (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episode-objects", type=int, default=30, help="objects in the timed episode (default %(default)s)")
+    parser.add_argument("--skip-motion", action="store_true", help="only physics and rendering")
     parser.add_argument("--objects-dir", default=None, metavar="DIR", help="spawn user meshes from DIR/catalog.json")
     parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")
     args = parser.parse_args(argv)
@@ -109,6 +127,19 @@ def main(argv: list[str] | None = None) -> int:
         results["render"].append(r)
         print(f"render {r['size']}: rgb {r['rgb_ms_median']:.1f} ms, depth {r['depth_ms_median']:.1f} ms, "
               f"segmentation {r['segmentation_ms_median']:.1f} ms, all three {r['rgb+depth+segmentation_ms_median']:.1f} ms (medians)")
+    if not args.skip_motion:
+        from control.benchmark import run_benchmark
+
+        r = run_benchmark(seed=args.seed, n_targets=1000, n_segments=5000)
+        results["motion"] = dict(r.__dict__)
+        print(f"IK: {100 * r.ik_success_rate:.1f} % of {r.ik_targets} top-down targets, median {r.ik_median_ms:.2f} ms; "
+              f"ruckig: {r.ruckig_calculate_median_us:.1f} us per calculate, {r.plan_segment_median_us:.1f} us per "
+              f"checked segment (medians)")
+        e = bench_episode(args.seed, args.episode_objects)
+        results["episode"] = e
+        print(f"episode (oracle, all targets, {e['objects']} objects, 0.1 m/s, {e['arrival_rate_per_s']} objects/s): "
+              f"{e['real_time_factor']:.1f}x real time, {e['picks_per_minute']:.1f} picks per simulated minute, "
+              f"cycle {e['cycle_s_median']:.2f} s, grasp success {100 * e['grasp_success_rate']:.1f} %")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2))

@@ -17,13 +17,15 @@ from cell.config import BinsConfig, ConveyorConfig
 RESIDUE_BIN = "residue"
 REJECT_BIN = "reject"
 """Takes picked objects of categories that have no sorting bin (when the targets include them)."""
-REJECT_BIN_XY_M = (0.0, -1.10)
+REJECT_BIN_XY_M = (0.0, -0.98)
+DROP_HEIGHT_ABOVE_RIM_M = 0.30
 WALL_THICKNESS_M = 0.01
+FLOOR_THICKNESS_M = 0.05
 
-# Sorting bin centres (x, y) in world metres, in the order the bins are listed in the config;
-# all within 0.50 m of the arm base at (0, -0.45), on the arm's side of the belt.
-SORTING_BIN_XY_M = ((-0.45, -0.58), (0.45, -0.58), (-0.22, -0.88), (0.22, -0.88))
-SORTING_BIN_SIZE_M = (0.26, 0.22, 0.18)  # x, y, depth
+# Sorting bin centres (x, y) in world metres, in the order the bins are listed in the config: beside
+# the arm base at (0, -0.45), about 0.5 m from it, so that the swing from the belt is 60-100 degrees.
+SORTING_BIN_XY_M = ((-0.56, -0.37), (0.56, -0.37), (-0.42, -0.72), (0.42, -0.72))
+SORTING_BIN_SIZE_M = (0.32, 0.28, 0.20)  # x, y, depth: a lying 30 cm bottle fits diagonally
 SORTING_BIN_TOP_BELOW_BELT_M = 0.20
 BIN_COLOURS = ((0.95, 0.75, 0.1), (0.6, 0.62, 0.68), (0.2, 0.45, 0.85), (0.15, 0.6, 0.3))
 
@@ -45,9 +47,10 @@ class Bin:
 
     @property
     def drop_point_m(self) -> np.ndarray:
-        """A point 5 cm above the rim centre: where the gripper should open."""
+        """Where the gripper opens: above the bin's centre, at about the height a lift ends (a waste object
+        can fall the rest; staying high saves the arm a descent and a rise every cycle)."""
         c = np.asarray(self.center_m, dtype=float)
-        return c + np.array([0.0, 0.0, self.size_m[2] + 0.05])
+        return c + np.array([0.0, 0.0, self.size_m[2] + DROP_HEIGHT_ABOVE_RIM_M])
 
 
 def _add_open_box(spec: mujoco.MjSpec, b: Bin, rgba) -> None:
@@ -57,15 +60,17 @@ def _add_open_box(spec: mujoco.MjSpec, b: Bin, rgba) -> None:
     t = WALL_THICKNESS_M
     kw = dict(type=mujoco.mjtGeom.mjGEOM_BOX, rgba=list(rgba) + [1.0], group=physics.GROUP_WORLD,
               contype=physics.STATIC_CONTYPE, conaffinity=physics.STATIC_CONAFFINITY, friction=[0.8, 0.005, 0.0001])
-    world.add_geom(name=f"bin_{b.name}_floor", size=[sx / 2 + t, sy / 2 + t, t / 2], pos=[cx, cy, cz - t / 2], **kw)
+    # A thick floor: a light, thin object falling 0.5 m moves 6 mm per step and must not tunnel through.
+    ft = FLOOR_THICKNESS_M
+    world.add_geom(name=f"bin_{b.name}_floor", size=[sx / 2 + t, sy / 2 + t, ft / 2], pos=[cx, cy, cz - ft / 2], **kw)
     for sign in (-1, 1):
         world.add_geom(name=f"bin_{b.name}_wall_x{sign:+d}", size=[t / 2, sy / 2 + t, sz / 2],
                        pos=[cx + sign * (sx / 2 + t / 2), cy, cz + sz / 2], **kw)
         world.add_geom(name=f"bin_{b.name}_wall_y{sign:+d}", size=[sx / 2, t / 2, sz / 2],
                        pos=[cx, cy + sign * (sy / 2 + t / 2), cz + sz / 2], **kw)
     # A visual stand from the floor up to the bin.
-    if cz - t > 0.02:
-        world.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.03, (cz - t) / 2], pos=[cx, cy, (cz - t) / 2],
+    if cz - ft > 0.02:
+        world.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.03, 0.03, (cz - ft) / 2], pos=[cx, cy, (cz - ft) / 2],
                        rgba=[0.3, 0.3, 0.32, 1], contype=0, conaffinity=0, group=physics.GROUP_WORLD)
 
 

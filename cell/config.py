@@ -87,8 +87,9 @@ class BinsConfig:
 
 @dataclass
 class SpawnerConfig:
-    arrival_rate_per_s: float = 0.4
-    """Mean number of objects entering the belt per second (Poisson stream with a minimum gap)."""
+    arrival_rate_per_s: float = 0.25
+    """Mean number of objects entering the belt per second (Poisson stream with a minimum gap of 0.5 s);
+    the default is about what one arm can clear when it picks everything (15 a minute)."""
     category_mix: dict[str, float] | None = None
     """Relative weight per category; None: every category equally likely."""
     clutter: Clutter = "isolated"

@@ -30,6 +30,8 @@ from robots import MAX_OPENING_M
 HOLD_CHECK_AFTER_LIFT_S = 0.5
 BIN_CHECK_AFTER_RELEASE_S = 0.6
 REPLAN_PERIOD_S = 0.1
+PREGRASP_HEIGHT_M = 0.07
+"""The descent starts this far above the grasp point (7 cm above the object's top at least)."""
 OPENING_MARGIN_M = 0.02
 """The gripper opens this much wider than the object before descending."""
 
@@ -73,7 +75,7 @@ class Attempt:
     outcome: str | None = None
     reason: str | None = None
     t_end_s: float = 0.0
-    checked_bin: bool = False
+    landed_at: list | None = None
 
 
 @dataclass
@@ -128,6 +130,8 @@ class Episode:
         ev = {"time_s": round(attempt.t_start_s, 4), "object_id": attempt.object_id, "category": attempt.category,
               "grasp": attempt.grasp.to_dict(), "bin": attempt.bin_name, "outcome": attempt.outcome,
               "reason": attempt.reason, "cycle_s": round(attempt.t_end_s - attempt.t_start_s, 4)}
+        if attempt.landed_at is not None:
+            ev["landed_at_m"] = attempt.landed_at
         self.events.append(ev)
         if self._events_file:
             self._events_file.write(json.dumps(ev) + "\n")
@@ -164,6 +168,7 @@ class Episode:
                 grasp_position_m=np.asarray(g.position_m, float), yaw_rad=g.yaw_rad,
                 opening_m=min(g.width_m + OPENING_MARGIN_M, MAX_OPENING_M), reference_time_s=g.time_s,
                 belt_velocity_mps=v_belt, drop_position_m=cell.bins[bin_name].drop_point_m,
+                pregrasp_height_m=PREGRASP_HEIGHT_M,
             )
             try:
                 plan = self.executor.plan(request, now_s=cell.time_s)
@@ -235,6 +240,7 @@ class Episode:
                 landed = next((name for name, b in cell.bins.items() if name != RESIDUE_BIN and b.inside(pos)), None)
                 cell.park(slot)
             if landed is None:
+                a.landed_at = None if slot is None else [round(float(x), 3) for x in pos]
                 self._fail(a, "dropped")
             else:
                 self.summary.placed += 1
@@ -284,7 +290,8 @@ class Episode:
             self.on_step(cell.data)
         if self._step_count % 25 == 0:  # every 50 ms: who is in view, who fell off
             self._observe_objects()
-            for gone in cell.remove_fallen():
+            keep = {a.object_id for a in self.pending} | ({self.attempt.object_id} if self.attempt else set())
+            for gone in cell.remove_fallen(keep_ids=keep):
                 oid = gone.instance_id
                 if oid in self.state.targets_seen and oid not in self.state.done_ids:
                     self.summary.failures[self.state.last_skip.get(oid, "timeout")] += 1

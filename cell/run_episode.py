@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--targets", default=None, metavar="CATS",
                         help="comma-separated categories to pick, or 'all' (default: those with a sorting bin)")
     parser.add_argument("--arrival-rate", type=float, default=None, metavar="PER_S",
-                        help="mean objects per second entering the belt (default 0.4)")
+                        help="mean objects per second entering the belt (default 0.25)")
     parser.add_argument("--record", default=None, metavar="PATH.mp4", help="film the episode to an MP4 file")
     parser.add_argument("--out", default="out/episode", metavar="DIR", help="output directory (default %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -180,14 +180,19 @@ class Cell:
             self._sync_camera_tables()
         return slot
 
-    def remove_fallen(self) -> list[RemovedObject]:
-        """Park objects that fell into the residue bin or onto the floor; say which they were."""
+    def remove_fallen(self, *, keep_ids: set[int] | frozenset = frozenset()) -> list[RemovedObject]:
+        """Park objects that left the belt: into the residue bin, onto the floor, or stranded anywhere
+        below the belt (a bin rim, a bin the episode has counted); `keep_ids` are left alone."""
         removed = []
         residue = self.bins[RESIDUE_BIN]
         for s in self.pool.active_slots():
+            if s.instance_id in keep_ids:
+                continue
             pos, _ = self.pool.pose(self.data, s)
-            if residue.inside(pos) or pos[2] < 0.2:
-                removed.append(RemovedObject(s.index, s.instance_id, s.category, bool(residue.inside(pos))))
+            in_residue = residue.inside(pos)
+            off_belt = pos[2] < self.layout.top_z_m - 0.05 and not self.layout.on_belt(pos)
+            if in_residue or off_belt:
+                removed.append(RemovedObject(s.index, s.instance_id, s.category, bool(in_residue)))
                 self.pool.park(self.model, self.data, s)
         if removed:
             self._sync_camera_tables()

@@ -67,7 +67,7 @@ LINE_JOINT_LIMITS: Final[JointLimits] = JointLimits.uniform(acceleration_rad_s2=
 CLOSE_MARGIN_S: Final[float] = 0.15
 #: Time (s) at rest above the bin with the fingers open: a 12 cm object held at mid-height falls clear of the
 #: pads in 0.12 s, so the next swing cannot catch it.
-RELEASE_HOLD_S: Final[float] = 0.2
+RELEASE_HOLD_S: Final[float] = 0.12
 #: A swing (approach, transport) may take the TCP at most this far (m) below the lower of its two end
 #: points (of a 10 cm lift, 7 cm stay under the object). A drop further below the lift is reached via the
 #: point above it at the lift height, and a pick that starts at rest further below the pregrasp height

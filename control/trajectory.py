@@ -32,12 +32,12 @@ N_JOINTS: Final[int] = len(robots.JOINT_NAMES)
 
 #: Joint speed limit (rad/s): the UR5e's published 180 deg/s, the same for every joint.
 MAX_JOINT_VELOCITY_RAD_S: Final[float] = robots.JOINT_SPEED_LIMIT_RAD_S
-#: Joint acceleration limit (rad/s^2): brisk but below the 8-10 rad/s^2 that is aggressive for a UR5e
-#: with a payload; full speed is reached in about half a second.
-MAX_JOINT_ACCELERATION_RAD_S2: Final[float] = 6.0
-#: Joint jerk limit (rad/s^3): the acceleration builds up in 0.1 s, smooth enough not to excite a
-#: held object yet barely slower than a pure acceleration-limited move.
-MAX_JOINT_JERK_RAD_S3: Final[float] = 60.0
+#: Joint acceleration limit (rad/s^2): a fast industrial pick (a UR5e's joints reach 180 deg/s in about a
+#: quarter of a second); the held object sees at most about 6 m/s^2 at the TCP on a 0.5 m lever.
+MAX_JOINT_ACCELERATION_RAD_S2: Final[float] = 20.0
+#: Joint jerk limit (rad/s^3): the acceleration builds up in 0.08 s, smooth enough not to shake a held
+#: object loose yet barely slower than a pure acceleration-limited move.
+MAX_JOINT_JERK_RAD_S3: Final[float] = 300.0
 
 #: Tolerances with which consecutive segments must join (rad, rad/s, rad/s^2).
 CONTINUITY_TOL: Final[tuple[float, float, float]] = (1e-6, 1e-5, 1e-4)

@@ -1,8 +1,10 @@
 """The oracle planner: grasps from ground-truth object poses and shapes.
 
 For each object it finds the horizontal direction across which the object's collision geometry is
-narrowest (the fingers close along it), centres the grasp on that extent, and grasps a few centimetres
-below the object's top, never so low that the pads touch the belt.
+narrowest (the fingers close along it; among nearly equal widths the one closest to the belt direction,
+which keeps the pads off the side rails), centres the grasp on that extent, and grasps at the height of
+the centre of mass (no torque about the grip), but no deeper than the palm allows below the object's
+top and never so low that the pads touch the belt.
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from robots import MAX_OPENING_M
 if TYPE_CHECKING:
     from cell.world import Cell
 
-GRASP_DEPTH_BELOW_TOP_M = 0.03
-"""How far below the object's top the TCP (pad centre) goes."""
-PAD_CLEARANCE_ABOVE_BELT_M = 0.012
-"""Lowest TCP height above the belt: pads are 20 mm tall, so 2 mm stay between pad and belt."""
+MAX_GRASP_DEPTH_BELOW_TOP_M = 0.06
+"""How far below the object's top the TCP (pad centre) may go: the palm face is 80 mm above the TCP."""
+PAD_CLEARANCE_ABOVE_BELT_M = 0.014
+"""Lowest TCP height above the belt: pads are 20 mm tall, so 4 mm stay between pad and belt."""
+WIDTH_TIE_M = 0.003
+"""Widths within this of the narrowest count as equal when choosing the closing direction."""
 WIDTH_MARGIN_M = 0.005
 """A grasp needs this much opening beyond the object's width."""
 _ANGLES_RAD = np.deg2rad(np.arange(0.0, 180.0, 2.0))
@@ -47,13 +51,23 @@ def ground_truth_grasp(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_to
     h_plus, h_minus = obj.support_m(d_obj), obj.support_m(-d_obj)
     widths = h_plus + h_minus
     k = int(np.argmin(widths))
+    # Round objects: any near-minimal direction will do; prefer closing along the belt (+x).
+    coarse_ok = coarse <= coarse.min() + WIDTH_TIE_M
+    k_coarse = int(np.argmax(np.where(coarse_ok, np.abs(_DIRECTIONS[:, 0]), -1.0)))
+    if abs(_DIRECTIONS[k_coarse, 0]) > abs(np.cos(fine_rad[k])) + 0.05 and coarse[k_coarse] <= widths[k] + WIDTH_TIE_M:
+        dirs = _DIRECTIONS[k_coarse:k_coarse + 1]
+        fine_rad = _ANGLES_RAD[k_coarse:k_coarse + 1]
+        d_obj = dirs @ R
+        h_plus, h_minus = obj.support_m(d_obj), obj.support_m(-d_obj)
+        widths = h_plus + h_minus
+        k = 0
     width = float(widths[k])
     if width + WIDTH_MARGIN_M > MAX_OPENING_M:
         return None
     u = dirs[k]
     centre_u = 0.5 * (h_plus[k] - h_minus[k])  # offset of the extent's middle from the COM along u
     top_z = pos_m[2] + float(obj.support_m((np.array([0.0, 0.0, 1.0]) @ R)[None])[0])
-    z = max(top_z - GRASP_DEPTH_BELOW_TOP_M, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
+    z = max(float(pos_m[2]), top_z - MAX_GRASP_DEPTH_BELOW_TOP_M, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
     z = min(z, top_z - 0.005)
     p = np.asarray(pos_m, dtype=float) + centre_u * u
     p[2] = z
@@ -75,7 +89,7 @@ class OraclePlanner:
             if slot.category not in targets:
                 continue
             pos, quat = cell.pool.pose(cell.data, slot)
-            if not cell.in_pick_zone(pos):
+            if not cell.in_view(pos):
                 continue
             g = ground_truth_grasp(slot.obj, pos, quat, belt_top_z_m=cell.layout.top_z_m, time_s=cell.time_s,
                                    object_id=slot.instance_id, category=slot.category)

@@ -252,7 +252,7 @@ _PROPERTIES: dict[str, CategoryProperties] = {
             mass_range_kg=(0.010, 0.120),
             sliding_friction_range=(0.40, 0.70),
             palette_rgb=((200, 170, 120), (230, 225, 200), (90, 70, 50), (40, 40, 40), (200, 200, 190)),
-            rest_poses=("flat", "on_edge"),
+            rest_poses=("flat",),  # a roll on its edge rolls away like a wheel
             label_probability=0.0,
             soiling_probability=0.3,
         ),

@@ -52,6 +52,6 @@ def test_an_unreachable_bin_layout_is_refused(tmp_path):
     from cell.exceptions import ConfigError
 
     cfg = CellConfig()
-    cfg.bins.positions_xy_m = [(-0.45, -0.58), (0.45, -0.58), (-0.22, -0.88), (1.5, -1.5)]
+    cfg.bins.positions_xy_m = [(-0.50, -0.42), (0.50, -0.42), (-0.40, -0.74), (1.5, -1.5)]
     with pytest.raises(ConfigError, match="bin 'glass' at \\(1.50, -1.50\\) m is out of the arm's reach"):
         run_episode(cfg, EpisodeConfig(objects=1))

@@ -58,8 +58,10 @@ def test_a_long_move_runs_at_the_velocity_limit_for_a_while():
     segment = plan_segment(q_start=q0, qd_start=np.zeros(6), q_target=q0 - np.array([4.0, 0, 0, 0, 0, 0]))
     q, qd, _ = segment.sample(np.linspace(0, segment.duration_s, N_SAMPLES))
     assert np.max(np.abs(qd[:, 0])) == pytest.approx(MAX_JOINT_VELOCITY_RAD_S, rel=1e-6)
-    # 4 rad at pi rad/s, plus the ramps (v/a + a/j): about 1.27 + 0.52 + 0.1 s.
-    assert 1.8 < segment.duration_s < 2.0
+    # 4 rad at v = pi rad/s, plus the ramps: T = d/v + v/a + a/j.
+    expected = 4.0 / MAX_JOINT_VELOCITY_RAD_S + MAX_JOINT_VELOCITY_RAD_S / MAX_JOINT_ACCELERATION_RAD_S2 \
+        + MAX_JOINT_ACCELERATION_RAD_S2 / MAX_JOINT_JERK_RAD_S3
+    assert segment.duration_s == pytest.approx(expected, rel=0.02)
 
 
 def test_chained_segments_join_continuously_in_position_velocity_and_acceleration():

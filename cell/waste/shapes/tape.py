@@ -70,7 +70,9 @@ def build_tape(rng: np.random.Generator, props: CategoryProperties) -> ShapeBuil
     # then stands on a tripod of 3 boxes (12 contacts instead of 48) and looks the same.
     parts = [p if k % 4 == 0 else _shortened(p, SHORTEN_M) for k, p in enumerate(parts)]
     quats, names = [np.array(IDENTITY_QUAT_WXYZ)], ["flat"]
-    if np.arctan2(0.5 * w, ro) >= MIN_EDGE_TIPPING_RAD:
+    # A roll on its edge rolls away like a wheel: only wide rolls stand on edge, and only when the category
+    # allows it.
+    if "on_edge" in props.rest_poses and np.arctan2(0.5 * w, ro) >= MIN_EDGE_TIPPING_RAD:
         quats.append(quat_turning_to_down(np.array([1.0, 0.0, 0.0])))
         names.append("on_edge")
     kind = "packing_tape" if w > 0.04 else ("masking_tape" if ri > 0.02 else "office_tape")
