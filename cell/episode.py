@@ -182,6 +182,23 @@ class Episode:
             return
         self._next_plan_s = cell.time_s + REPLAN_PERIOD_S
 
+    def _clear_hooked_objects(self) -> None:
+        """Between picks nothing should touch the hand. An object hooked on a finger (a tub or a tape
+        roll threaded onto it) would spoil every later grasp: an operator takes it off, and the summary
+        counts it under `interventions`."""
+        m, d = self.cell.model, self.cell.data
+        pending = {a.object_id for a in self.pending}
+        hooked = set()
+        for c in d.contact[: d.ncon]:
+            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if g in self._hand_geoms and other not in self._hand_geoms:
+                    hooked.add(int(m.geom_bodyid[other]))
+        for slot in self.cell.pool.active_slots():
+            if slot.body_id in hooked and slot.instance_id not in pending:
+                self.summary.interventions += 1
+                self.state.done_ids.add(slot.instance_id)
+                self.cell.park(slot)
+
     # --- attempt monitoring ---------------------------------------------------------------------
     def _hand_collides(self, body_id: int) -> bool:
         """Whether palm or fingers touch anything but the target (belt, rails, other objects)."""
@@ -278,6 +295,7 @@ class Episode:
             self._spawned += 1
         if self.attempt is None and cell.time_s >= self._next_plan_s:
             self._observe_objects()
+            self._clear_hooked_objects()
             self._try_start_pick()
         self.executor.update()
         mujoco.mj_step(cell.model, cell.data)

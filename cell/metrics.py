@@ -31,6 +31,8 @@ class EpisodeSummary:
     planner_ms_median: float = 0.0
     cycle_s_median: float = 0.0
     failures: dict[str, int] = field(default_factory=lambda: {r: 0 for r in FAILURE_REASONS})
+    interventions: int = 0
+    """Objects an operator had to take off the gripper between picks (hooked on a finger)."""
     conveyor_speed_mps: float = 0.0
     targets: list[str] = field(default_factory=list)
     objects_spawned: int = 0
@@ -73,5 +75,6 @@ class EpisodeSummary:
         ]
         fails = ", ".join(f"{k} {v}" for k, v in self.failures.items() if v) or "none"
         rows.append(("failures", fails))
+        rows.append(("interventions", f"{self.interventions} (objects taken off the gripper)"))
         w = max(len(k) for k, _ in rows)
         return "\n".join(f"  {k:<{w}}  {v}" for k, v in rows)

@@ -67,14 +67,45 @@ def ground_truth_grasp(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_to
     u = dirs[k]
     centre_u = 0.5 * (h_plus[k] - h_minus[k])  # offset of the extent's middle from the COM along u
     top_z = pos_m[2] + float(obj.support_m((np.array([0.0, 0.0, 1.0]) @ R)[None])[0])
-    z = max(float(pos_m[2]), top_z - MAX_GRASP_DEPTH_BELOW_TOP_M, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
-    z = min(z, top_z - 0.005)
+    z = min(max(float(pos_m[2]), top_z - MAX_GRASP_DEPTH_BELOW_TOP_M), top_z - 0.005)
+    z = max(z, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)  # flat objects: the pads' lower half grips
     p = np.asarray(pos_m, dtype=float) + centre_u * u
     p[2] = z
     # Fingers close along (sin yaw, -cos yaw): yaw = angle(u) + pi/2.
     yaw = wrap_half_turn(float(fine_rad[k]) + np.pi / 2)
     quality = float(np.clip(1.0 - width / MAX_OPENING_M, 0.0, 1.0))
     return WorldGrasp(p, yaw, width, quality, category, time_s, object_id)
+
+
+FINGER_HALF_THICKNESS_M = 0.010
+"""Half of a finger's footprint along the closing direction (pad + finger link + margin)."""
+FINGER_HALF_WIDTH_M = 0.015
+"""Half of a finger's footprint across the closing direction (20 mm finger + margin)."""
+OPENING_MARGIN_M = 0.02
+
+
+def fingers_blocked(grasp: WorldGrasp, neighbours: list[tuple[object, np.ndarray, np.ndarray]]) -> bool:
+    """Whether either open finger would come down on a neighbouring object (its extent in the grasp frame)."""
+    c = np.array([np.sin(grasp.yaw_rad), -np.cos(grasp.yaw_rad), 0.0])  # closing direction
+    p = np.array([np.cos(grasp.yaw_rad), np.sin(grasp.yaw_rad), 0.0])
+    half_open = 0.5 * min(grasp.width_m + OPENING_MARGIN_M, MAX_OPENING_M) + FINGER_HALF_THICKNESS_M
+    gc, gp = grasp.position_m @ c, grasp.position_m @ p
+    for obj, pos, quat in neighbours:
+        R = quat_to_matrix(np.asarray(quat, dtype=float))
+        dirs = np.stack([c, -c, p, -p]) @ R
+        h = obj.support_m(dirs)
+        oc, op = pos @ c, pos @ p
+        if oc + h[0] < gc - half_open - FINGER_HALF_THICKNESS_M or oc - h[1] > gc + half_open + FINGER_HALF_THICKNESS_M:
+            continue  # beyond both fingers along the closing direction
+        if op + h[2] < gp - FINGER_HALF_WIDTH_M or op - h[3] > gp + FINGER_HALF_WIDTH_M:
+            continue  # beside the fingers
+        # Inside the span between the fingers is fine only if clear of both fingers' footprints.
+        lo, hi = oc - h[1], oc + h[0]
+        left = (gc + half_open - FINGER_HALF_THICKNESS_M, gc + half_open + FINGER_HALF_THICKNESS_M)
+        right = (gc - half_open - FINGER_HALF_THICKNESS_M, gc - half_open + FINGER_HALF_THICKNESS_M)
+        if (lo < left[1] and hi > left[0]) or (lo < right[1] and hi > right[0]):
+            return True
+    return False
 
 
 class OraclePlanner:
@@ -85,7 +116,9 @@ class OraclePlanner:
     def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
         t0 = time.perf_counter()
         grasps = []
-        for slot in cell.pool.active_slots():
+        active = cell.pool.active_slots()
+        poses = {s.index: cell.pool.pose(cell.data, s) for s in active}
+        for slot in active:
             if slot.category not in targets:
                 continue
             pos, quat = cell.pool.pose(cell.data, slot)
@@ -96,7 +129,12 @@ class OraclePlanner:
             if g is None:
                 grasps.append(WorldGrasp(pos, 0.0, float("inf"), 0.0, slot.category, cell.time_s, slot.instance_id,
                                          info={"no_grasp": "wider than the gripper"}))
-            else:
-                grasps.append(g)
+                continue
+            neighbours = [(o.obj, *poses[o.index]) for o in active if o is not slot
+                          and np.linalg.norm(poses[o.index][0][:2] - pos[:2]) < 0.35]
+            if fingers_blocked(g, neighbours):
+                g = WorldGrasp(g.position_m, g.yaw_rad, g.width_m, 0.0, g.category, g.time_s, g.object_id,
+                               info={"no_grasp": "a finger would land on a neighbour"})
+            grasps.append(g)
         grasps.sort(key=lambda g: -g.position_m[0])  # most downstream first: it leaves soonest
         return PlanOutput(grasps, {"plan": (time.perf_counter() - t0) * 1e3})

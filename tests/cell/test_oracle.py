@@ -51,3 +51,22 @@ def test_a_lying_can_is_grasped_across_its_diameter_near_its_axis_height():
     diameter = hi[2] - lo[2]
     assert g.width_m == pytest.approx(diameter, abs=0.004)
     assert abs(g.position_m[2] - pos[2]) < 0.01
+
+
+def test_a_grasp_whose_finger_would_land_on_a_neighbour_is_refused():
+    from cell.planners.oracle import fingers_blocked
+
+    box = make_waste_object("paper_box", np.random.default_rng(0))
+    quat = np.asarray(box.rest_quats_wxyz[0])
+    lo, hi = box.aabb_m(quat)
+    pos = np.array([0.0, 0.0, 0.75 - lo[2]])
+    g = ground_truth_grasp(box, pos, quat, belt_top_z_m=0.75, time_s=0.0, object_id=0, category="paper_box")
+    c = np.array([np.sin(g.yaw_rad), -np.cos(g.yaw_rad), 0.0])
+    can = make_waste_object("metal_can", np.random.default_rng(1))
+    can_quat = np.asarray(can.rest_quats_wxyz[0])
+    clo, chi = can.aabb_m(can_quat)
+    half_open = 0.5 * min(g.width_m + 0.02, 0.085)
+    on_finger = g.position_m + c * (half_open + 0.01 + chi[0])  # the can's near side under the finger
+    far = g.position_m + c * 0.3
+    assert fingers_blocked(g, [(can, on_finger, can_quat)])
+    assert not fingers_blocked(g, [(can, far, can_quat)])
