@@ -27,6 +27,8 @@ def run_episode(config: CellConfig, episode: EpisodeConfig, *, out_dir: Path | s
                 record_path: str | None = None, progress: bool = False) -> EpisodeSummary:
     """Build the cell, run one episode, write summary.json and events.jsonl to `out_dir` if given."""
     planner = make_planner(episode.planner)
+    if config.bins.targets is None:
+        config.bins.targets = tuple(episode.targets) if episode.targets is not None else None
     cell = build_cell(config)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:

@@ -74,18 +74,43 @@ def _add_open_box(spec: mujoco.MjSpec, b: Bin, rgba) -> None:
                        rgba=[0.3, 0.3, 0.32, 1], contype=0, conaffinity=0, group=physics.GROUP_WORLD)
 
 
+# Bin places from the shortest to the longest arm swing from the upstream pick zone: the arm base is at
+# (0, -0.45) and most picks happen as objects enter the camera's view, around 130-140 deg seen from it.
+BIN_PLACES_BY_SWING_XY_M = (SORTING_BIN_XY_M[0], SORTING_BIN_XY_M[2], SORTING_BIN_XY_M[1], REJECT_BIN_XY_M,
+                            SORTING_BIN_XY_M[3])
+
+
+def busiest_bins_nearest(bins: BinsConfig) -> dict[str, tuple[float, float]]:
+    """Bin name -> (x, y): bins that take more of the picked categories get the shorter swings.
+
+    Without `bins.targets` the sorting bins keep their listed order and the reject bin is last.
+    """
+    targets = bins.targets
+    if targets is None:
+        names = [*bins.groups, REJECT_BIN]
+    else:
+        use = {name: sum(c in targets for c in cats) for name, cats in bins.groups.items()}
+        use[REJECT_BIN] = sum(bins.bin_for_category(c) == REJECT_BIN for c in targets)
+        names = sorted(use, key=lambda n: -use[n])  # stable: ties keep the listed order
+    return {name: BIN_PLACES_BY_SWING_XY_M[i] for i, name in enumerate(names)}
+
+
 def add_bins(spec: mujoco.MjSpec, bins: BinsConfig, conveyor: ConveyorConfig) -> dict[str, Bin]:
     """Add one sorting bin per group in `bins`, the reject bin and the residue bin; return them by name."""
     out: dict[str, Bin] = {}
     sx, sy, depth = SORTING_BIN_SIZE_M
     top_z = conveyor.top_z_m - SORTING_BIN_TOP_BELOW_BELT_M
-    layout = bins.positions_xy_m or SORTING_BIN_XY_M
+    if bins.positions_xy_m is not None:
+        layout = dict(zip(bins.groups, bins.positions_xy_m))
+        layout[REJECT_BIN] = REJECT_BIN_XY_M
+    else:
+        layout = busiest_bins_nearest(bins)
     for i, (name, cats) in enumerate(bins.groups.items()):
-        x, y = layout[i]
+        x, y = layout[name]
         b = Bin(name, (x, y, top_z - depth), (sx, sy, depth), tuple(cats))
         _add_open_box(spec, b, BIN_COLOURS[i % len(BIN_COLOURS)])
         out[name] = b
-    reject = Bin(REJECT_BIN, (*REJECT_BIN_XY_M, top_z - depth), (sx, sy, depth), ())
+    reject = Bin(REJECT_BIN, (*layout[REJECT_BIN], top_z - depth), (sx, sy, depth), ())
     _add_open_box(spec, reject, (0.5, 0.2, 0.2))
     out[REJECT_BIN] = reject
     # Residue bin: catches everything that falls off the downstream end.

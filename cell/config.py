@@ -72,6 +72,8 @@ class BinsConfig:
     """Bin name -> categories sorted into it (one sorting bin per group, at most 4)."""
     positions_xy_m: list[tuple[float, float]] | None = None
     """Bin centres (x, y) in world metres, in the order of `groups`; None: the default layout beside the arm."""
+    targets: tuple[str, ...] | None = None
+    """Categories the arm will pick (set by the episode): the busiest bins get the places nearest the belt."""
 
     def bin_for_category(self, category: str) -> str:
         """The bin a picked object of `category` belongs in: its sorting bin, else the reject bin."""
@@ -79,6 +81,9 @@ class BinsConfig:
             if category in cats:
                 return name
         return "reject"
+
+    def bin_names(self) -> tuple[str, ...]:
+        return (*self.groups, "reject")
 
     @property
     def target_categories(self) -> tuple[str, ...]:

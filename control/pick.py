@@ -68,6 +68,9 @@ CLOSE_MARGIN_S: Final[float] = 0.15
 #: Time (s) at rest above the bin with the fingers open: a 12 cm object held at mid-height falls clear of the
 #: pads in 0.12 s, so the next swing cannot catch it.
 RELEASE_HOLD_S: Final[float] = 0.12
+#: Shortest time (s) from the end of the lift to the release: a grasp is judged by whether the object is
+#: still held 0.5 s after a 10 cm lift, so a short swing to a nearby bin waits above it for the rest.
+MIN_HOLD_BEFORE_RELEASE_S: Final[float] = 0.5
 #: A swing (approach, transport) may take the TCP at most this far (m) below the lower of its two end
 #: points (of a 10 cm lift, 7 cm stay under the object). A drop further below the lift is reached via the
 #: point above it at the lift height, and a pick that starts at rest further below the pregrasp height
@@ -516,12 +519,18 @@ class PickExecutor:
         via ``q_high`` (above the drop at the lift height, passed sinking) when the drop is lower."""
         z_lift = float(lift.p_tcp_world_m[-1, 2])
         if q_high is None:
-            return self._high_swing(stage="transport", start=lift.end_state, target=(q_drop, None, None),
-                                    z_low=min(z_lift, float(request.drop_position_m[2])))
-        height = z_lift - float(request.drop_position_m[2])
-        via = self._vertical_state(q_high, -_via_speed(height), stage="drop")
-        swing = self._high_swing(stage="transport", start=lift.end_state, target=via, z_low=z_lift)
-        return [*swing, self._ruckig(stage="transport", start=swing[-1].end_state, target=(q_drop, None, None))]
+            segments = self._high_swing(stage="transport", start=lift.end_state, target=(q_drop, None, None),
+                                        z_low=min(z_lift, float(request.drop_position_m[2])))
+        else:
+            height = z_lift - float(request.drop_position_m[2])
+            via = self._vertical_state(q_high, -_via_speed(height), stage="drop")
+            swing = self._high_swing(stage="transport", start=lift.end_state, target=via, z_low=z_lift)
+            segments = [*swing, self._ruckig(stage="transport", start=swing[-1].end_state,
+                                             target=(q_drop, None, None))]
+        short_s = MIN_HOLD_BEFORE_RELEASE_S - sum(seg.duration_s for seg in segments)
+        if short_s > 0:
+            segments.append(StationarySegment(q_drop, duration_s=short_s))
+        return segments
 
     def _lift_and_transport(
         self, request: PickRequest, close: BeltFrameSegment, yaw: float,
