@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=3000, help="physics steps to time (default %(default)s)")
     parser.add_argument("--repeats", type=int, default=30, help="renders per measurement (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--episode-objects", type=int, default=30, help="objects in the timed episode (default %(default)s)")
+    parser.add_argument("--episode-objects", type=int, default=60, help="objects in the timed episode (default %(default)s)")
     parser.add_argument("--skip-motion", action="store_true", help="only physics and rendering")
     parser.add_argument("--objects-dir", default=None, metavar="DIR", help="spawn user meshes from DIR/catalog.json")
     parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")

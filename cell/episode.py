@@ -31,9 +31,22 @@ HOLD_CHECK_AFTER_LIFT_S = 0.5
 BIN_CHECK_AFTER_RELEASE_S = 0.6
 REPLAN_PERIOD_S = 0.1
 PREGRASP_HEIGHT_M = 0.07
-"""The descent starts this far above the grasp point (7 cm above the object's top at least)."""
+"""The descent starts at least this far above the grasp point..."""
+PREGRASP_CLEARANCE_ABOVE_TOP_M = 0.04
+"""...and with the pads (10 mm below the TCP) this far above the object's top, when the planner knows it,
+so that the swing in never clips the object's rim."""
+DEFAULT_PREGRASP_HEIGHT_M = 0.10
+"""The descent length when the planner does not say where the object's top is."""
 OPENING_MARGIN_M = 0.02
 """The gripper opens this much wider than the object before descending."""
+
+
+def pregrasp_height_m(grasp: WorldGrasp) -> float:
+    """How far above the grasp point the descent starts: clear of the object's top."""
+    top = grasp.info.get("top_z_m")
+    if top is None:
+        return DEFAULT_PREGRASP_HEIGHT_M
+    return max(PREGRASP_HEIGHT_M, float(top) - float(grasp.position_m[2]) + PREGRASP_CLEARANCE_ABOVE_TOP_M + 0.01)
 
 
 def check_bins_reachable(cell: Cell) -> None:
@@ -168,7 +181,7 @@ class Episode:
                 grasp_position_m=np.asarray(g.position_m, float), yaw_rad=g.yaw_rad,
                 opening_m=min(g.width_m + OPENING_MARGIN_M, MAX_OPENING_M), reference_time_s=g.time_s,
                 belt_velocity_mps=v_belt, drop_position_m=cell.bins[bin_name].drop_point_m,
-                pregrasp_height_m=PREGRASP_HEIGHT_M,
+                pregrasp_height_m=pregrasp_height_m(g),
             )
             try:
                 plan = self.executor.plan(request, now_s=cell.time_s)

@@ -74,7 +74,7 @@ def ground_truth_grasp(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_to
     # Fingers close along (sin yaw, -cos yaw): yaw = angle(u) + pi/2.
     yaw = wrap_half_turn(float(fine_rad[k]) + np.pi / 2)
     quality = float(np.clip(1.0 - width / MAX_OPENING_M, 0.0, 1.0))
-    return WorldGrasp(p, yaw, width, quality, category, time_s, object_id)
+    return WorldGrasp(p, yaw, width, quality, category, time_s, object_id, info={"top_z_m": top_z})
 
 
 FINGER_HALF_THICKNESS_M = 0.010
@@ -134,7 +134,7 @@ class OraclePlanner:
                           and np.linalg.norm(poses[o.index][0][:2] - pos[:2]) < 0.35]
             if fingers_blocked(g, neighbours):
                 g = WorldGrasp(g.position_m, g.yaw_rad, g.width_m, 0.0, g.category, g.time_s, g.object_id,
-                               info={"no_grasp": "a finger would land on a neighbour"})
+                               info={**g.info, "no_grasp": "a finger would land on a neighbour"})
             grasps.append(g)
         grasps.sort(key=lambda g: -g.position_m[0])  # most downstream first: it leaves soonest
         return PlanOutput(grasps, {"plan": (time.perf_counter() - t0) * 1e3})
