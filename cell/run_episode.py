@@ -29,6 +29,8 @@ def parse_targets(text: str | None) -> tuple[str, ...] | None:
     if text.strip() == "all":
         return CATEGORIES
     names = tuple(t.strip() for t in text.split(",") if t.strip())
+    if "all" in names:
+        raise ConfigError("--targets all stands alone (it already picks every category)")
     unknown = [n for n in names if n not in CATEGORIES]
     if unknown or not names:
         raise ConfigError(f"unknown target categor{'ies' if len(unknown) > 1 else 'y'} {', '.join(unknown) or text!r}; "
