@@ -1,0 +1,92 @@
+"""Pixel-wise ground-truth maps from labelled grasp rectangles (the training targets of CE-GR-NET).
+
+For every rectangle, the *filled region* is the centre third of the rectangle along the opening axis
+(width_px / 3 wide) with the full jaw size across; pixels whose centres (integer coordinates) lie in it
+get:
+    quality  = the rectangle's quality (1.0 for labelled ground truth), 0 elsewhere
+    cos2     = cos(2 theta), sin2 = sin(2 theta) (theta as in `grasp_rectangle`), 0 elsewhere
+    width    = width_to_map(width_px) = clip(width_px / WIDTH_NORMALISER_PX, 0, 1), 0 elsewhere
+    class_id = the rectangle's category (uint8); BACKGROUND_CLASS (0) elsewhere; IGNORE_CLASS (255)
+               for rectangles of unknown category (-1), to be ignored by the class loss.
+Where rectangles overlap, the one of higher quality wins; among equal qualities the later one wins.
+
+Maps are built at the resolution the network sees (224 x 224 after `crop_and_resize`), which is the
+resolution `WIDTH_NORMALISER_PX` refers to.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.grasp_rectangle import BACKGROUND_CLASS, UNKNOWN_CATEGORY, GraspRectangle
+from perception.polygon_raster import convex_polygon_mask_indices
+
+#: The one width normaliser (px at the 224 px network input): width map = width_px / this, and back.
+#: It is also the largest representable opening W_max; wider grasps are clipped to it.
+WIDTH_NORMALISER_PX = 150.0
+#: Class-map label of pixels covered by a rectangle whose category is unknown (ignored by the loss).
+IGNORE_CLASS = 255
+#: Fraction of the opening that the filled region covers, centred on the grasp.
+FILLED_FRACTION_OF_WIDTH = 1.0 / 3.0
+
+
+def width_to_map(width_px: np.ndarray | float) -> np.ndarray | float:
+    """Opening in pixels to the normalised width-map value in [0, 1]."""
+    return np.clip(np.asarray(width_px, dtype=np.float32) / np.float32(WIDTH_NORMALISER_PX), 0.0, 1.0)
+
+
+def map_to_width(width_map: np.ndarray | float) -> np.ndarray | float:
+    """Normalised width-map value to the opening in pixels (inverse of `width_to_map` below W_max)."""
+    return np.asarray(width_map, dtype=np.float32) * np.float32(WIDTH_NORMALISER_PX)
+
+
+@dataclass(frozen=True)
+class GraspMaps:
+    """Ground-truth maps of one image, each (H, W).
+
+    quality, cos2, sin2, width: float32; class_id: uint8 (0 background, 1..13 categories, 255 ignore).
+    """
+
+    quality: np.ndarray
+    cos2: np.ndarray
+    sin2: np.ndarray
+    width: np.ndarray
+    class_id: np.ndarray
+
+    @property
+    def shape_hw(self) -> tuple[int, int]:
+        return tuple(self.quality.shape)  # type: ignore[return-value]
+
+    def angle_rad(self) -> np.ndarray:
+        """Grasp angle (rad, in [-pi/2, pi/2]) decoded from the cos2/sin2 maps: 0.5 * atan2(sin2, cos2)."""
+        return 0.5 * np.arctan2(self.sin2, self.cos2)
+
+
+def filled_region(rect: GraspRectangle) -> GraspRectangle:
+    """The rectangle's centre third along the opening axis, full jaw size across."""
+    return rect.with_(width_px=rect.width_px * FILLED_FRACTION_OF_WIDTH)
+
+
+def rectangles_to_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int]) -> GraspMaps:
+    """Rasterise ground-truth rectangles (u, v pixels of an (H, W) image) into `GraspMaps`."""
+    h, w = int(shape_hw[0]), int(shape_hw[1])
+    if h <= 0 or w <= 0:
+        raise ValueError(f"shape_hw must be positive (H, W), got {shape_hw!r}")
+    quality = np.zeros((h, w), np.float32)
+    cos2 = np.zeros((h, w), np.float32)
+    sin2 = np.zeros((h, w), np.float32)
+    width = np.zeros((h, w), np.float32)
+    class_id = np.full((h, w), BACKGROUND_CLASS, np.uint8)
+    order = sorted(range(len(rects)), key=lambda i: rects[i].quality)  # stable: later wins ties
+    for i in order:
+        rect = rects[i]
+        rows, cols = convex_polygon_mask_indices(filled_region(rect).corners(), (h, w))
+        quality[rows, cols] = rect.quality
+        cos2[rows, cols] = np.cos(2.0 * rect.theta_rad)
+        sin2[rows, cols] = np.sin(2.0 * rect.theta_rad)
+        width[rows, cols] = width_to_map(rect.width_px)
+        class_id[rows, cols] = IGNORE_CLASS if rect.category == UNKNOWN_CATEGORY else rect.category
+    return GraspMaps(quality, cos2, sin2, width, class_id)
