@@ -16,6 +16,7 @@ import numpy as np
 from scipy import ndimage
 
 from cell.config import CameraConfig, ConveyorConfig
+from cell.waste import CATEGORIES, category_id
 from perception.camera_geometry import CameraExtrinsics, CameraIntrinsics
 
 CAMERA_NAME = "overhead"
@@ -42,6 +43,14 @@ class Observation:
     category_id: np.ndarray
     intrinsics: CameraIntrinsics
     extrinsics: CameraExtrinsics
+
+    def camera_record(self) -> dict:
+        """The camera's geometry and conventions, as written next to the images."""
+        return {
+            "K": self.intrinsics.K.tolist(), "intrinsics": self.intrinsics.to_dict(),
+            "T_world_cam": np.round(self.extrinsics.T_world_cam, 9).tolist(),
+            "camera_frame": "optical: +x right, +y down, +z along the optical axis",
+        }
 
 
 def add_overhead_camera(spec: mujoco.MjSpec, camera: CameraConfig, conveyor: ConveyorConfig) -> None:
@@ -84,10 +93,15 @@ def _ensure_offscreen_gl() -> None:
         gl_context.GLContext = GLContext
 
 
+def category_class_id(category: str) -> int:
+    """Class id of a category in masks and maps: 1..13 (`cell.waste.category_id`), OTHER_CLASS for 'other'."""
+    return category_id(category) if category in CATEGORIES else OTHER_CLASS
+
+
 class OverheadCamera:
     """Renders the overhead camera of a compiled cell model.
 
-    `body_instance` and `body_class` map each body id to an instance id (-1: none) and a class id.
+    `set_labels` says which bodies are objects, for the instance and category masks.
     """
 
     def __init__(self, model: mujoco.MjModel, config: CameraConfig, *, seed: int = 0):
@@ -105,8 +119,23 @@ class OverheadCamera:
         self._option.sitegroup[:] = 0
         self._cam_id = model.camera(CAMERA_NAME).id
         self._rng = np.random.default_rng(seed)
-        self.body_instance = np.full(model.nbody, BACKGROUND_INSTANCE, dtype=np.int32)
-        self.body_class = np.zeros(model.nbody, dtype=np.uint8)
+        self.set_labels({})
+
+    def set_labels(self, labels: dict[int, tuple[int, str]]) -> None:
+        """Which bodies are objects: body id -> (instance id, category). Everything else is background."""
+        body_instance = np.full(self.model.nbody, BACKGROUND_INSTANCE, dtype=np.int32)
+        body_class = np.zeros(self.model.nbody, dtype=np.uint8)
+        for body, (instance, category) in labels.items():
+            body_instance[body] = instance
+            body_class[body] = category_class_id(category)
+        # Lookup tables by geom id + 1, so that background (-1) reads entry 0.
+        geom_body = self.model.geom_bodyid
+        self._geom_instance = np.concatenate([[BACKGROUND_INSTANCE], body_instance[geom_body]]).astype(np.int32)
+        self._geom_class = np.concatenate([[BACKGROUND_CLASS], body_class[geom_body]]).astype(np.uint8)
+
+    def reseed_noise(self, rng: np.random.Generator) -> None:
+        """Draw the depth noise from `rng` from now on."""
+        self._rng = rng
 
     @property
     def intrinsics(self) -> CameraIntrinsics:
@@ -141,13 +170,9 @@ class OverheadCamera:
         finally:
             self._renderer.disable_segmentation_rendering()
         objid, objtype = seg[..., 0], seg[..., 1]
-        # Table lookups by geom id (+1, so that background -1 reads entry 0).
-        body = np.concatenate([[-1], self.model.geom_bodyid])
-        inst_table = np.concatenate([[BACKGROUND_INSTANCE], self.body_instance])[body + 1].astype(np.int32)
-        class_table = np.concatenate([[BACKGROUND_CLASS], self.body_class])[body + 1].astype(np.uint8)
         idx = np.where(objtype == int(mujoco.mjtObj.mjOBJ_GEOM), objid + 1, 0)
-        instance = inst_table[idx]
-        category = class_table[idx]
+        instance = self._geom_instance[idx]
+        category = self._geom_class[idx]
         return instance, category
 
     def apply_depth_noise(self, depth_m: np.ndarray) -> np.ndarray:

@@ -6,7 +6,6 @@ z = 0 on the floor. Units: metres, seconds, kilograms, degrees where the name sa
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -149,9 +148,6 @@ class CellConfig:
                 if cat not in CATEGORIES:
                     raise ConfigError(f"bin {name!r} lists unknown category {cat!r}; valid: {', '.join(CATEGORIES)}")
         return self
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
 
 
 def check_belt_speed(speed_mps: float) -> float:

@@ -19,13 +19,12 @@ from tqdm import tqdm
 from cell.bins import RESIDUE_BIN
 from cell.config import CellConfig
 from cell.exceptions import ConfigError
-from cell.grasp import WorldGrasp
+from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.metrics import EpisodeSummary
 from cell.planners import Planner, make_planner
 from cell.world import OBSERVE_Q_RAD, Cell, build_cell
-from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
 from cell.waste import CATEGORIES, OTHER_CATEGORY
-from robots import MAX_OPENING_M
+from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
 
 HOLD_CHECK_AFTER_LIFT_S = 0.5
 BIN_CHECK_AFTER_RELEASE_S = 0.6
@@ -37,8 +36,6 @@ PREGRASP_CLEARANCE_ABOVE_TOP_M = 0.04
 so that the swing in never clips the object's rim."""
 DEFAULT_PREGRASP_HEIGHT_M = 0.10
 """The descent length when the planner does not say where the object's top is."""
-OPENING_MARGIN_M = 0.02
-"""The gripper opens this much wider than the object before descending."""
 
 
 def pregrasp_height_m(grasp: WorldGrasp) -> float:
@@ -47,6 +44,18 @@ def pregrasp_height_m(grasp: WorldGrasp) -> float:
     if top is None:
         return DEFAULT_PREGRASP_HEIGHT_M
     return max(PREGRASP_HEIGHT_M, float(top) - float(grasp.position_m[2]) + PREGRASP_CLEARANCE_ABOVE_TOP_M + 0.01)
+
+
+def pick_request(cell: Cell, grasp: WorldGrasp) -> tuple[PickRequest, str]:
+    """The pick of `grasp` in `cell` (at the belt's current speed) and the name of the bin it goes to."""
+    bin_name = cell.config.bins.bin_for_category(grasp.category)
+    request = PickRequest(
+        grasp_position_m=np.asarray(grasp.position_m, float), yaw_rad=grasp.yaw_rad,
+        opening_m=gripper_opening_m(grasp.width_m), reference_time_s=grasp.time_s,
+        belt_velocity_mps=np.array([cell.belt_speed_mps, 0.0, 0.0]), drop_position_m=cell.bins[bin_name].drop_point_m,
+        pregrasp_height_m=pregrasp_height_m(grasp),
+    )
+    return request, bin_name
 
 
 def check_bins_reachable(cell: Cell) -> None:
@@ -89,6 +98,7 @@ class Attempt:
     reason: str | None = None
     t_end_s: float = 0.0
     landed_at: list | None = None
+    body_id: int = -1
 
 
 @dataclass
@@ -97,7 +107,6 @@ class EpisodeState:
     targets_seen: set = field(default_factory=set)
     last_skip: dict = field(default_factory=dict)  # object id -> reason it was skipped last
     done_ids: set = field(default_factory=set)  # attempted objects (one attempt per object)
-    sorted_ids: set = field(default_factory=set)
     planner_ms: list = field(default_factory=list)
     cycles_s: list = field(default_factory=list)
     timing: dict = field(default_factory=dict)
@@ -169,27 +178,22 @@ class Episode:
         self.state.planner_ms.append(sum(out.timing_ms.values()))
         for k, v in out.timing_ms.items():
             self.state.timing.setdefault(k, []).append(v)
-        v_belt = np.array([cell.belt_speed_mps, 0.0, 0.0])
         for g in out.grasps:
             if g.object_id in self.state.done_ids:
                 continue
             if "no_grasp" in g.info or g.category not in self.targets:
                 self.state.last_skip[g.object_id] = "no_grasp"
                 continue
-            bin_name = cell.config.bins.bin_for_category(g.category)
-            request = PickRequest(
-                grasp_position_m=np.asarray(g.position_m, float), yaw_rad=g.yaw_rad,
-                opening_m=min(g.width_m + OPENING_MARGIN_M, MAX_OPENING_M), reference_time_s=g.time_s,
-                belt_velocity_mps=v_belt, drop_position_m=cell.bins[bin_name].drop_point_m,
-                pregrasp_height_m=pregrasp_height_m(g),
-            )
+            request, bin_name = pick_request(cell, g)
             try:
                 plan = self.executor.plan(request, now_s=cell.time_s)
             except PickPlanningError:
                 self.state.last_skip[g.object_id] = "unreachable"
                 continue
             self.executor.start(plan)
-            self.attempt = Attempt(g.object_id, g.category, g, plan, bin_name, cell.time_s)
+            slot = cell.pool.slot_of_instance(g.object_id)
+            self.attempt = Attempt(g.object_id, g.category, g, plan, bin_name, cell.time_s,
+                                   body_id=slot.body_id if slot is not None else -1)
             self.state.done_ids.add(g.object_id)
             self.summary.attempts += 1
             return
@@ -199,13 +203,8 @@ class Episode:
         """Between picks nothing should touch the hand. An object hooked on a finger (a tub or a tape
         roll threaded onto it) would spoil every later grasp: an operator takes it off, and the summary
         counts it under `interventions`."""
-        m, d = self.cell.model, self.cell.data
         pending = {a.object_id for a in self.pending}
-        hooked = set()
-        for c in d.contact[: d.ncon]:
-            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if g in self._hand_geoms and other not in self._hand_geoms:
-                    hooked.add(int(m.geom_bodyid[other]))
+        hooked = self._bodies_touching_hand()
         for slot in self.cell.pool.active_slots():
             if slot.body_id in hooked and slot.instance_id not in pending:
                 self.summary.interventions += 1
@@ -213,28 +212,22 @@ class Episode:
                 self.cell.park(slot)
 
     # --- attempt monitoring ---------------------------------------------------------------------
-    def _hand_collides(self, body_id: int) -> bool:
-        """Whether palm or fingers touch anything but the target (belt, rails, other objects)."""
+    def _bodies_touching_hand(self) -> set[int]:
+        """Ids of the bodies (the world is 0) that the palm or a finger touches now."""
         m, d = self.cell.model, self.cell.data
+        bodies = set()
         for c in d.contact[: d.ncon]:
-            g1, g2 = c.geom1, c.geom2
-            if g1 in self._hand_geoms and g2 not in self._hand_geoms:
-                other = g2
-            elif g2 in self._hand_geoms and g1 not in self._hand_geoms:
-                other = g1
-            else:
-                continue
-            if m.geom_bodyid[other] != body_id:
-                return True
-        return False
+            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if g in self._hand_geoms and other not in self._hand_geoms:
+                    bodies.add(int(m.geom_bodyid[other]))
+        return bodies
 
     def _monitor(self) -> None:
         a = self.attempt
         cell, plan, t = self.cell, self.attempt.plan, self.cell.time_s
-        slot = cell.pool.slot_of_instance(a.object_id)
-        body = slot.body_id if slot else -1
-        if plan.t_start <= t <= plan.t_lifted and body >= 0 and self._hand_collides(body):
-            a.collision = True
+        body = a.body_id
+        if plan.t_start <= t <= plan.t_lifted and body >= 0 and self._bodies_touching_hand() - {body}:
+            a.collision = True  # the hand touches something other than its target
         if a.held is None and t >= plan.t_closed and not a.touched_at_close and body >= 0:
             a.touched_at_close = any(pad_contacts(cell.model, cell.data, cell.robot, body))
         if a.held is None and t >= plan.t_lifted + HOLD_CHECK_AFTER_LIFT_S:
@@ -277,7 +270,6 @@ class Episode:
                 correct = cell.config.bins.bin_for_category(a.category) == landed
                 if correct:
                     self.summary.sorted_correct += 1
-                    self.state.sorted_ids.add(a.object_id)
                     a.outcome, a.reason = "sorted", None
                 else:
                     self._fail(a, "wrong_bin")

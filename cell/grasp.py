@@ -6,6 +6,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robots import MAX_OPENING_M
+
+OPENING_MARGIN_M = 0.02
+"""The gripper opens this much wider than the object before it descends."""
+
+
+def gripper_opening_m(width_m: float) -> float:
+    """How far the gripper opens for an object `width_m` wide (m): the width plus a margin, capped."""
+    return min(float(width_m) + OPENING_MARGIN_M, MAX_OPENING_M)
+
 
 @dataclass(frozen=True)
 class WorldGrasp:

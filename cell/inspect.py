@@ -62,9 +62,7 @@ def scene_record(cell: Cell, obs: Observation) -> dict:
     return {
         "seed": cell.config.seed, "time_s": round(obs.time_s, 6), "belt_speed_mps": cell.config.conveyor.speed_mps,
         "belt_top_z_m": cell.layout.top_z_m, "clutter": cell.config.spawner.clutter,
-        "K": obs.intrinsics.K.tolist(), "intrinsics": obs.intrinsics.to_dict(),
-        "T_world_cam": np.round(obs.extrinsics.T_world_cam, 9).tolist(),
-        "camera_frame": "optical: +x right, +y down, +z along the optical axis",
+        **obs.camera_record(),
         "depth": "z-depth in metres, float32, 0 = missing", "objects": objects,
     }
 

@@ -70,18 +70,3 @@ class AppearanceRandomizer:
             q = np.empty(4)
             mujoco.mju_mulQuat(q, self._cam_quat, dq / np.linalg.norm(dq))
             m.cam_quat[self._cam] = q
-
-    def reset(self) -> None:
-        """Back to the nominal appearance."""
-        m = self.model
-        m.light_diffuse[self._lights] = self._light_diffuse
-        m.light_dir[self._lights] = self._light_dir
-        m.light_pos[self._lights] = self._light_pos
-        if self._belt_mat >= 0:
-            m.mat_rgba[self._belt_mat] = self._belt_rgba
-        else:
-            m.geom_rgba[self._belt] = self._belt_rgba
-        m.geom_rgba[self._obj_geoms] = self._obj_rgba
-        m.mat_rgba[:] = self._mat_rgba
-        m.cam_pos[self._cam] = self._cam_pos
-        m.cam_quat[self._cam] = self._cam_quat

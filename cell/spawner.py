@@ -17,7 +17,6 @@ import numpy as np
 from cell.config import SpawnerConfig
 from cell.conveyor import ConveyorLayout
 from cell.object_pool import ObjectPool, PoolSlot
-from cell.waste import CATEGORIES
 from cell.waste.rotations import quat_multiply, yaw_quat
 
 ISOLATION_GAP_M = 0.05
@@ -229,8 +228,3 @@ class Spawner:
         gap = self.rng.exponential(1.0 / self.config.arrival_rate_per_s)
         self.next_arrival_s = t + max(MIN_ARRIVAL_GAP_S, gap)
         return slot
-
-
-def category_class_id(category: str) -> int:
-    """Class index of a category for masks and maps: 1..13, 255 for 'other'."""
-    return CATEGORIES.index(category) + 1 if category in CATEGORIES else 255

@@ -23,7 +23,7 @@ from cell.lighting import add_lights
 from cell.object_pool import ObjectPool, PoolSlot
 from cell.randomization import AppearanceRandomizer
 from cell.recorder import add_overview_camera
-from cell.spawner import Spawner, category_class_id
+from cell.spawner import Spawner
 from cell.waste import CATEGORIES, WasteObject, load_catalog, make_waste_object
 from cell.waste.rotations import quat_to_matrix
 from robots import HOME_Q_RAD, RobotNames, add_robot
@@ -214,12 +214,7 @@ class Cell:
     def _sync_camera_tables(self) -> None:
         if self._camera is None:
             return
-        cam = self._camera
-        cam.body_instance[:] = -1
-        cam.body_class[:] = 0
-        for s in self.pool.active_slots():
-            cam.body_instance[s.body_id] = s.instance_id
-            cam.body_class[s.body_id] = category_class_id(s.category)
+        self._camera.set_labels({s.body_id: (s.instance_id, s.category) for s in self.pool.active_slots()})
 
     def observe(self):
         """Render the overhead camera now (see `cell.camera.Observation`)."""

@@ -27,7 +27,7 @@ import os
 import shutil
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -128,7 +128,7 @@ class SceneRenderer:
         mujoco.mj_forward(cell.model, cell.data)
         cell.spawner.rng = np.random.default_rng(rng.integers(2**63))
         cell.spawner.next_instance_id = 0
-        cell.camera._rng = np.random.default_rng(rng.integers(2**63))
+        cell.camera.reseed_noise(np.random.default_rng(rng.integers(2**63)))
         cell.set_belt_speed(cell.config.conveyor.speed_mps)
 
     def render(self, index: int) -> Scene:
@@ -181,9 +181,7 @@ def write_scene(root: Path, scene: Scene) -> None:
     record = {
         "index": scene.index, "object_key": object_key(scene.pool_index), "pool_index": scene.pool_index,
         "clutter": scene.clutter, "belt_top_z_m": scene.belt_top_z_m,
-        "K": obs.intrinsics.K.tolist(), "intrinsics": obs.intrinsics.to_dict(),
-        "T_world_cam": np.round(obs.extrinsics.T_world_cam, 9).tolist(),
-        "camera_frame": "optical: +x right, +y down, +z along the optical axis",
+        **obs.camera_record(),
         "depth": "depth.tiff: z-depth in metres, float32, 0 = missing",
         "instances": "instances.png: uint16, 0 background, else the object's id (cell instance id + 1)",
         "objects": [{
@@ -344,9 +342,8 @@ def verify_labels(cfg: DatasetConfig, m: int, *, progress: bool = True) -> dict:
     """
     from tqdm import tqdm
 
-    from cell.episode import HOLD_CHECK_AFTER_LIFT_S, OPENING_MARGIN_M, pregrasp_height_m
-    from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
-    from robots import MAX_OPENING_M
+    from cell.episode import HOLD_CHECK_AFTER_LIFT_S, pick_request
+    from control import PickExecutor, PickPlanningError, TopDownIK, pad_contacts
 
     rng = np.random.default_rng([int(cfg.seed), STREAM_VERIFY])
     root = Path(cfg.out)
@@ -399,12 +396,7 @@ def verify_labels(cfg: DatasetConfig, m: int, *, progress: bool = True) -> dict:
             mujoco.mj_forward(model, data)
             cell.set_belt_speed(0.0)
             executor = PickExecutor(model, data, cell.robot, T_world_base=cell.T_world_base, ik=ik)
-            bin_name = cell.config.bins.bin_for_category(g.category)
-            request = PickRequest(
-                grasp_position_m=np.asarray(g.position_m, float), yaw_rad=g.yaw_rad,
-                opening_m=min(g.width_m + OPENING_MARGIN_M, MAX_OPENING_M), reference_time_s=float(data.time),
-                belt_velocity_mps=np.zeros(3), drop_position_m=cell.bins[bin_name].drop_point_m,
-                pregrasp_height_m=pregrasp_height_m(g))
+            request, _ = pick_request(cell, replace(g, time_s=float(data.time)))
             trial = {"scene": index, "object_id": lab.instance_id + 1, "category": g.category,
                      "width_m": round(float(g.width_m), 4), "yaw_rad": round(float(g.yaw_rad), 4)}
             try:

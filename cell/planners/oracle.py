@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cell.grasp import WorldGrasp
+from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.planners.base import PlanOutput
 from cell.waste.rotations import quat_to_matrix
 from robots import MAX_OPENING_M
@@ -81,14 +81,13 @@ FINGER_HALF_THICKNESS_M = 0.010
 """Half of a finger's footprint along the closing direction (pad + finger link + margin)."""
 FINGER_HALF_WIDTH_M = 0.015
 """Half of a finger's footprint across the closing direction (20 mm finger + margin)."""
-OPENING_MARGIN_M = 0.02
 
 
 def fingers_blocked(grasp: WorldGrasp, neighbours: list[tuple[object, np.ndarray, np.ndarray]]) -> bool:
     """Whether either open finger would come down on a neighbouring object (its extent in the grasp frame)."""
     c = np.array([np.sin(grasp.yaw_rad), -np.cos(grasp.yaw_rad), 0.0])  # closing direction
     p = np.array([np.cos(grasp.yaw_rad), np.sin(grasp.yaw_rad), 0.0])
-    half_open = 0.5 * min(grasp.width_m + OPENING_MARGIN_M, MAX_OPENING_M) + FINGER_HALF_THICKNESS_M
+    half_open = 0.5 * gripper_opening_m(grasp.width_m) + FINGER_HALF_THICKNESS_M
     gc, gp = grasp.position_m @ c, grasp.position_m @ p
     for obj, pos, quat in neighbours:
         R = quat_to_matrix(np.asarray(quat, dtype=float))

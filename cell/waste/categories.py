@@ -18,6 +18,7 @@ from types import MappingProxyType
 from typing import Mapping
 
 from cell.waste.errors import UnknownCategoryError
+from robots import MAX_OPENING_M
 
 CATEGORIES: tuple[str, ...] = (
     "plastic_bottle",
@@ -41,7 +42,7 @@ PICK_TARGET_CATEGORIES: tuple[str, ...] = CATEGORIES[:7]
 # Category of user meshes that belong to none of the 13 classes.
 OTHER_CATEGORY = "other"
 
-GRIPPER_MAX_OPENING_M = 0.085
+GRIPPER_MAX_OPENING_M = MAX_OPENING_M  # the robot's gripper (85 mm)
 PICK_TARGET_MAX_WIDTH_M = 0.080
 
 # Rest-pose names. "stable" means: found from the convex hull of the object (see `stable_poses`).

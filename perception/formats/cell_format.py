@@ -32,6 +32,7 @@ import numpy as np
 from perception.exceptions import DatasetError, EmptyDatasetError, InvalidGraspError
 from perception.formats.image_files import read_depth_tiff, read_rgb_png, write_depth_tiff, write_rgb_png
 from perception.formats.sample import GraspSample
+from perception.formats.text_files import read_text
 from perception.grasp_rectangle import GraspRectangle
 
 RGB_FILE = "rgb.png"
@@ -58,12 +59,7 @@ def sample_paths(scene_dir: str | Path) -> dict[str, Path]:
 def read_cell_grasps(path: str | Path) -> list[GraspRectangle]:
     """Grasp rectangles of a `grasps.txt` file ("u v theta_rad width_px jaw_px category" per line)."""
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(path, "missing grasp file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(path, f"unreadable grasp file: {exc}") from exc
+    text = read_text(path, "grasp")
     rects: list[GraspRectangle] = []
     for number, line in enumerate(text.splitlines(), start=1):
         stripped = line.strip()

@@ -32,6 +32,7 @@ from perception.depth_preprocessing import fill_missing_depth
 from perception.exceptions import DatasetError, EmptyDatasetError, InvalidGraspError
 from perception.formats.image_files import read_depth_tiff, read_rgb_png, write_depth_tiff, write_rgb_png
 from perception.formats.sample import GraspSample
+from perception.formats.text_files import read_text
 from perception.grasp_rectangle import GraspRectangle
 
 RGB_SUFFIX = "r.png"
@@ -57,12 +58,7 @@ def read_cornell_rectangles(path: str | Path) -> list[GraspRectangle]:
     Degenerate rectangles (zero opening or jaw size) are skipped with a warning naming the file and line.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(path, "missing grasp rectangle file")
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(path, f"unreadable grasp rectangle file: {exc}") from exc
+    text = read_text(path, "grasp rectangle")
     points: list[tuple[int, float, float]] = []
     for number, line in enumerate(text.splitlines(), start=1):
         tokens = line.split()
@@ -145,12 +141,7 @@ def pointcloud_to_depth(path: str | Path, shape_hw: tuple[int, int], *, inpaint:
     """
     path = Path(path)
     h, w = int(shape_hw[0]), int(shape_hw[1])
-    if not path.is_file():
-        raise DatasetError(path, "missing point cloud file")
-    try:
-        lines = path.read_text().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(path, f"unreadable point cloud file: {exc}") from exc
+    lines = read_text(path, "point cloud").splitlines()
     start = 0
     for number, line in enumerate(lines):
         tokens = line.split()

@@ -80,7 +80,7 @@ def test_the_belt_depth_equals_the_camera_height_above_the_belt_within_1mm():
 
 def test_segmentation_labels_each_visible_object_with_its_instance_and_category(scene):
     cell, obs = scene
-    from cell.spawner import category_class_id
+    from cell.camera import category_class_id
 
     for o in cell.objects():
         mask = obs.instance_id == o["id"]
