@@ -70,4 +70,36 @@ def object_wise_split(
     return parts
 
 
-__all__ = ["DEFAULT_FRACTIONS", "image_wise_split", "object_wise_split"]
+#: Parts of `evaluation_split`.
+EVALUATION_PARTS = ("train", "val", "test_image", "test_object")
+
+
+def evaluation_split(
+    object_keys: Sequence[Hashable | None], *, seed: int = 0, object_test_fraction: float = 0.1,
+    image_test_fraction: float = 0.1, val_fraction: float = 0.05,
+) -> dict[str, list[int]]:
+    """One split that serves both test protocols with a single training run.
+
+    First the objects of `object_test_fraction` are held out ("test_object": objects never seen in
+    training); of the remaining images, `image_test_fraction` ("test_image": new images of objects seen in
+    training) and `val_fraction` ("val", for model selection) are drawn image-wise; the rest is "train".
+    No image is in two parts. When no image has an object key, "test_object" is empty; "val" holds at
+    least one image when `val_fraction` > 0 and training keeps at least one.
+    """
+    n = len(object_keys)
+    if any(k is None for k in object_keys) or n == 0:
+        rest, test_object = list(range(n)), []
+    else:
+        rest, test_object = object_wise_split(object_keys, fractions=(1.0 - object_test_fraction, object_test_fraction),
+                                              seed=seed)
+    train_frac = 1.0 - image_test_fraction - val_fraction
+    if train_frac <= 0:
+        raise ValueError(f"image_test_fraction + val_fraction must be < 1, got {image_test_fraction + val_fraction}")
+    parts = image_wise_split(len(rest), fractions=(train_frac, val_fraction, image_test_fraction), seed=seed + 1)
+    train, val, test_image = ([rest[i] for i in part] for part in parts)
+    if val_fraction > 0 and not val and len(train) > 1:  # tiny datasets: still one validation image
+        val = [train.pop()]
+    return {"train": sorted(train), "val": sorted(val), "test_image": sorted(test_image), "test_object": sorted(test_object)}
+
+
+__all__ = ["DEFAULT_FRACTIONS", "EVALUATION_PARTS", "evaluation_split", "image_wise_split", "object_wise_split"]

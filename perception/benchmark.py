@@ -1,0 +1,138 @@
+"""Inference benchmark of the grasp networks at 224x224, batch 1: fp32 eager against the fast path.
+
+    python -m perception.benchmark --weights perception/weights/cegrnet.pt perception/weights/grconvnet.pt \
+        --data data/cell2000
+
+For each weights file: median and p90 ms of one forward pass in fp32 and on the fast path (bf16 autocast
++ channels_last), and, on --images test images (the image-wise test part of --data), how far the top
+grasp decoded on the fast path lies from the fp32 one (centre px, angle deg, same class). Without
+--data, random inputs are timed and the agreement check is skipped. Timings depend on the machine and
+its load: run it on an idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from perception import fast_path
+from perception.exceptions import PerceptionError
+from perception.experiment_data import dataset_parts, read_part
+from perception.grasp_dataset import GraspDataset
+from perception.grasp_decoding import decode_grasps, postprocess
+from perception.grasp_network import GraspNetwork
+from perception.rectangle_metric import angle_difference_rad
+from perception.weights_io import load_weights
+
+#: Agreement the issue asks for between the fast path and fp32 on the top grasp.
+MAX_CENTRE_PX = 2.0
+MAX_ANGLE_DEG = 5.0
+
+
+def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int) -> dict:
+    for x in inputs[:3]:
+        net.forward(x)
+    times = []
+    for i in range(repeats):
+        x = inputs[i % len(inputs)]
+        t0 = time.perf_counter()
+        net.forward(x)
+        times.append((time.perf_counter() - t0) * 1e3)
+    return {"ms_median": float(np.median(times)), "ms_p90": float(np.percentile(times, 90)), "runs": repeats}
+
+
+def top_grasps(net: GraspNetwork, inputs: list[torch.Tensor]):
+    out = []
+    for x in inputs:
+        raw = net.forward(x)
+        g = decode_grasps(postprocess({k: v[0] for k, v in raw.items()}), max_grasps=1)
+        out.append(g[0] if g else None)
+    return out
+
+
+def agreement(a, b) -> dict:
+    """Centre distance (px), angle difference (deg) and class agreement of paired top grasps."""
+    d_px, d_deg, same_class, both = [], [], [], 0
+    missing = 0
+    for ga, gb in zip(a, b):
+        if ga is None or gb is None:
+            missing += int((ga is None) != (gb is None))
+            continue
+        both += 1
+        d_px.append(float(np.hypot(ga.u_px - gb.u_px, ga.v_px - gb.v_px)))
+        d_deg.append(math.degrees(angle_difference_rad(ga.theta_rad, gb.theta_rad)))
+        same_class.append(ga.category == gb.category)
+    within = [p <= MAX_CENTRE_PX and d <= MAX_ANGLE_DEG for p, d in zip(d_px, d_deg)]
+    return {"images": len(a), "compared": both, "one_side_missing": missing,
+            "within_2px_5deg": int(sum(within)), "max_centre_px": max(d_px, default=0.0),
+            "max_angle_deg": max(d_deg, default=0.0), "same_class": int(sum(same_class))}
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m perception.benchmark", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p.add_argument("--weights", nargs="+", type=Path, default=[Path("perception/weights/cegrnet.pt"),
+                                                                 Path("perception/weights/grconvnet.pt")])
+    p.add_argument("--data", type=Path, default=None, help="dataset root for real test images (optional)")
+    p.add_argument("--images", type=int, default=50, help="test images for the agreement check (default: 50)")
+    p.add_argument("--repeats", type=int, default=30, help="timed forward passes per setting (default: 30)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    p.add_argument("--json", type=Path, default=None, help="write the figures here")
+    args = p.parse_args(argv)
+    if args.images < 1 or args.repeats < 1:
+        p.error("--images and --repeats must be >= 1")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    try:
+        models = [(path, *load_weights(path)[:2]) for path in args.weights]
+        if args.data is not None:
+            lazy, parts = dataset_parts(args.data)
+            samples = read_part(lazy, parts["test_image"][: args.images], what="test images", progress=False)
+            dataset = GraspDataset(samples, train=False)
+            inputs = [dataset[i]["input"][None] for i in range(len(dataset))]
+        else:
+            g = torch.Generator().manual_seed(0)
+            inputs = [torch.rand(1, 4, 224, 224, generator=g) * 2 - 1 for _ in range(5)]
+    except PerceptionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 fast path supported: "
+          f"{fast_path.bf16_supported()}")
+    results = []
+    for path, model, config in models:
+        entry = {"weights": str(path), "model": config.name}
+        nets = {}
+        for precision in ("fp32", "fast"):
+            nets[precision] = GraspNetwork(copy.deepcopy(model), config, precision=precision)
+            entry[precision] = time_forward(nets[precision], inputs, args.repeats)
+        line = (f"{path.name} ({config.name}): fp32 {entry['fp32']['ms_median']:.1f} ms, fast path "
+                f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f})")
+        if args.data is not None:
+            entry["agreement"] = agreement(top_grasps(nets["fast"], inputs), top_grasps(nets["fp32"], inputs))
+            a = entry["agreement"]
+            line += (f"; top grasp fast vs fp32 on {a['images']} test images: {a['within_2px_5deg']} within 2 px and "
+                     f"5 deg, max {a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg, same class "
+                     f"{a['same_class']}/{a['compared']}")
+        print(line)
+        results.append(entry)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

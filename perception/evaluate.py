@@ -1,0 +1,114 @@
+"""Evaluate grasp-network weights on a dataset split: grasp accuracy, class accuracy, inference time.
+
+    python -m perception.evaluate --weights perception/weights/cegrnet.pt perception/weights/grconvnet.pt \
+        --data data/cell2000 --split image --json out/eval_image.json
+
+--split image / object read the image-wise / object-wise test parts of the split that training used
+(`perception.splits.evaluation_split`, same --split-seed): images never used in training. --split all
+scores every scene under --data (for a dataset made only for testing). Grasp accuracy is the rectangle
+metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
+ground-truth grasp (`perception.grasp_evaluation`). ms_median is one batch-1 forward pass at 224x224.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import torch
+
+from perception import fast_path
+from perception.exceptions import PerceptionError
+from perception.experiment_data import SPLIT_PARTS, dataset_parts, read_part
+from perception.grasp_dataset import GraspDataset
+from perception.grasp_evaluation import evaluate_network, time_inference
+from perception.grasp_network import GraspNetwork
+from perception.models import count_parameters
+from perception.weights_io import read_weights_file
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m perception.evaluate", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p.add_argument("--weights", nargs="+", required=True, type=Path, help="one or more weights files")
+    p.add_argument("--data", required=True, type=Path, help="dataset root")
+    p.add_argument("--split", choices=("image", "object", "all", "val"), default="image",
+                   help="which images to score (default: image)")
+    p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
+    p.add_argument("--json", type=Path, default=None, help="write the results here")
+    p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
+    p.add_argument("--max-images", type=int, default=None, help="score at most N images of the split")
+    p.add_argument("--timing-images", type=int, default=30, help="images timed for ms_median (default: 30)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = p.parse_args(argv)
+    if args.max_images is not None and args.max_images < 1:
+        p.error("--max-images must be >= 1")
+    return args
+
+
+def split_images(args: argparse.Namespace):
+    lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
+    indices = list(range(len(lazy))) if args.split == "all" else parts[SPLIT_PARTS[args.split]]
+    if not indices:
+        raise PerceptionError(f"{args.data}: the {args.split!r} split is empty (no held-out "
+                              f"{'objects' if args.split == 'object' else 'images'}); try --split all")
+    if args.max_images:
+        indices = indices[: args.max_images]
+    return read_part(lazy, indices, what=f"{args.split} split", progress=not args.quiet)
+
+
+def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace) -> dict:
+    net = GraspNetwork.load(path, precision=args.precision)
+    scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}")
+    timing = time_inference(net, dataset, images=args.timing_images)
+    entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
+             "split": args.split, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
+             "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"], **timing}
+    if hasattr(net.model, "exchange_report"):
+        entry["exchange"] = net.model.exchange_report()
+    entry["per_image"] = scores["per_image"]
+    return entry
+
+
+def table(entries: list[dict]) -> str:
+    rows = [("weights", "model", "split", "images", "grasp acc", "class acc", "ms median", "precision")]
+    for e in entries:
+        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e["images"]),
+                     f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
+                     f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
+                     f"{e['ms_median']:.1f}", e["precision"]))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    try:
+        for path in args.weights:
+            read_weights_file(path)  # fail fast on a bad file, before reading the data
+        dataset = GraspDataset(split_images(args), train=False)
+        entries = [evaluate_weights(path, dataset, args) for path in args.weights]
+    except PerceptionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(table(entries))
+    for e in entries:
+        for i, r in enumerate(e.get("exchange") or []):
+            print(f"{Path(e['weights']).name} exchange layer {i + 1}: {r['rgb_under_threshold']}/{r['channels'] // 2} RGB "
+                  f"and {r['depth_under_threshold']}/{r['channels'] // 2} depth own-half gammas under the threshold; "
+                  f"{r['rgb_from_depth']} RGB channels take depth, {r['depth_from_rgb']} depth channels take RGB")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"split": args.split, "data": str(args.data), "results": entries}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""Network outputs to grasps: smoothing, peak finding, angle, width and class read at the peaks.
+
+Post-processing as in the reference implementations (REFERENCE.md section 2): Gaussian smoothing with
+sigma 2 px on the quality and angle maps and 1 px on the width map, then local maxima of the quality
+above a threshold, at least `min_distance_px` apart. All pixels here are of the network input (crop).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from perception.grasp_maps import map_to_width
+from perception.grasp_rectangle import BACKGROUND_CLASS, GraspRectangle
+
+QUALITY_SIGMA_PX = 2.0
+ANGLE_SIGMA_PX = 2.0
+WIDTH_SIGMA_PX = 1.0
+#: Defaults of `decode_grasps` for cluttered belt scenes at 224 px (objects are 20-60 px there).
+MIN_DISTANCE_PX = 10
+QUALITY_THRESHOLD = 0.2
+#: Jaw size of a decoded rectangle as a fraction of its opening (the reference convention).
+JAW_FRACTION_OF_WIDTH = 0.5
+
+
+@dataclass(frozen=True)
+class PredictedMaps:
+    """Post-processed maps of one image, each (S, S) in network-input pixels.
+
+    quality in [0, 1]; angle_rad in [-pi/2, pi/2]; width_px opening in pixels; class_id the most likely
+    class (0 background); object_class_id the most likely of the 13 object classes (1..13);
+    class_probability the softmax probability of class_id.
+    """
+
+    quality: np.ndarray
+    angle_rad: np.ndarray
+    width_px: np.ndarray
+    class_id: np.ndarray
+    object_class_id: np.ndarray
+    class_probability: np.ndarray
+
+
+def _softmax(logits: np.ndarray) -> np.ndarray:
+    z = logits - logits.max(axis=0, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=0, keepdims=True)
+
+
+def postprocess(outputs: dict[str, np.ndarray]) -> PredictedMaps:
+    """Smooth and decode the raw maps of one image: "quality", "cos2", "sin2", "width" (S, S) or (1, S, S),
+    "class_logits" (K, S, S)."""
+    def plane(name: str) -> np.ndarray:
+        a = np.asarray(outputs[name], dtype=np.float32)
+        return a[0] if a.ndim == 3 else a
+
+    quality = ndimage.gaussian_filter(np.clip(plane("quality"), 0.0, 1.0), QUALITY_SIGMA_PX)
+    cos2 = ndimage.gaussian_filter(plane("cos2"), ANGLE_SIGMA_PX)
+    sin2 = ndimage.gaussian_filter(plane("sin2"), ANGLE_SIGMA_PX)
+    width = ndimage.gaussian_filter(map_to_width(np.clip(plane("width"), 0.0, 1.0)), WIDTH_SIGMA_PX)
+    logits = np.asarray(outputs["class_logits"], dtype=np.float32)
+    prob = _softmax(logits)
+    class_id = prob.argmax(axis=0)
+    object_class = prob[1:].argmax(axis=0) + 1
+    return PredictedMaps(quality=quality.astype(np.float32), angle_rad=(0.5 * np.arctan2(sin2, cos2)).astype(np.float32),
+                         width_px=width.astype(np.float32), class_id=class_id.astype(np.int64),
+                         object_class_id=object_class.astype(np.int64),
+                         class_probability=np.take_along_axis(prob, class_id[None], 0)[0].astype(np.float32))
+
+
+def find_peaks(quality: np.ndarray, *, min_distance_px: int = MIN_DISTANCE_PX, threshold: float = QUALITY_THRESHOLD,
+               max_peaks: int | None = None, mask: np.ndarray | None = None) -> np.ndarray:
+    """(N, 2) integer (v, u) local maxima of `quality` above `threshold`, best first.
+
+    A peak is the largest value within `min_distance_px` (Chebyshev) of itself; among peaks closer than
+    that (plateaus), only the best-ranked is kept. `mask` (bool, same shape) limits where peaks may be.
+    """
+    q = np.asarray(quality, dtype=np.float32)
+    size = 2 * int(min_distance_px) + 1
+    is_max = (q == ndimage.maximum_filter(q, size=size, mode="constant", cval=-np.inf)) & (q > threshold)
+    if mask is not None:
+        is_max &= np.asarray(mask, dtype=bool)
+    vs, us = np.nonzero(is_max)
+    order = np.argsort(-q[vs, us], kind="stable")
+    kept: list[tuple[int, int]] = []
+    for i in order:
+        v, u = int(vs[i]), int(us[i])
+        if all(max(abs(v - kv), abs(u - ku)) > min_distance_px for kv, ku in kept):
+            kept.append((v, u))
+            if max_peaks is not None and len(kept) >= max_peaks:
+                break
+    return np.array(kept, dtype=np.int64).reshape(-1, 2)
+
+
+def grasp_at(maps: PredictedMaps, v: int, u: int, *, jaw_fraction: float = JAW_FRACTION_OF_WIDTH) -> GraspRectangle:
+    """The grasp rectangle read at pixel (v, u): angle, width, quality and class (an object class; when the
+    class map says background there, the most likely object class)."""
+    width = max(float(maps.width_px[v, u]), 1.0)
+    category = int(maps.class_id[v, u])
+    if category == BACKGROUND_CLASS:
+        category = int(maps.object_class_id[v, u])
+    return GraspRectangle(center_uv_px=(float(u), float(v)), theta_rad=float(maps.angle_rad[v, u]), width_px=width,
+                          jaw_px=max(width * jaw_fraction, 1.0), quality=float(np.clip(maps.quality[v, u], 0.0, 1.0)),
+                          category=category)
+
+
+def decode_grasps(maps: PredictedMaps, *, max_grasps: int = 5, min_distance_px: int = MIN_DISTANCE_PX,
+                  threshold: float = QUALITY_THRESHOLD, mask: np.ndarray | None = None) -> list[GraspRectangle]:
+    """Up to `max_grasps` grasp rectangles (network-input pixels), best quality first."""
+    peaks = find_peaks(maps.quality, min_distance_px=min_distance_px, threshold=threshold, max_peaks=max_grasps,
+                       mask=mask)
+    return [grasp_at(maps, int(v), int(u)) for v, u in peaks]

@@ -1,0 +1,98 @@
+"""Scoring a grasp network on a dataset: rectangle-metric grasp accuracy and class accuracy.
+
+For each image the best decoded grasp (top-1, network-input pixels) is compared with the ground-truth
+rectangles inside the crop:
+    grasp accuracy: the rectangle metric (IoU > 0.25 and angle within 30 deg of some ground truth);
+    class accuracy: the grasp's class equals the class of the ground-truth rectangle whose centre is
+                    nearest to the grasp centre (images whose ground truth has no known class are left out).
+An image without a decoded grasp counts as wrong for both. Images with no ground truth inside the
+crop cannot be scored and are skipped (their number is reported).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from perception.grasp_dataset import GraspDataset, collate_grasp_batch
+from perception.grasp_decoding import decode_grasps, postprocess
+from perception.grasp_network import GraspNetwork
+from perception.grasp_rectangle import UNKNOWN_CATEGORY, GraspRectangle
+from perception.rectangle_metric import is_correct
+
+
+def in_crop(rects: Sequence[GraspRectangle], side_px: int) -> list[GraspRectangle]:
+    """Rectangles whose centre lies inside a square image of `side_px` pixels."""
+    return [r for r in rects if 0 <= r.u_px <= side_px - 1 and 0 <= r.v_px <= side_px - 1]
+
+
+def nearest_truth(pred: GraspRectangle, truths: Sequence[GraspRectangle]) -> GraspRectangle:
+    c = np.asarray(pred.center_uv_px)
+    return min(truths, key=lambda t: float(np.sum((np.asarray(t.center_uv_px) - c) ** 2)))
+
+
+def score_image(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -> tuple[bool, bool | None]:
+    """(grasp correct, class correct or None when the truths carry no class) for one image."""
+    known = [t for t in truths if t.category != UNKNOWN_CATEGORY]
+    if pred is None:
+        return False, (False if known else None)
+    grasp_ok = is_correct(pred, truths)
+    class_ok = (pred.category == nearest_truth(pred, known).category) if known else None
+    return grasp_ok, class_ok
+
+
+def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: int = 8, progress: bool = True,
+                     desc: str = "evaluate") -> dict:
+    """Accuracy of `net` on `dataset` (built with train=False): see the module docstring for the rules."""
+    grasp_flags: list[bool] = []
+    class_flags: list[bool] = []
+    per_image: dict[str, bool] = {}
+    skipped = 0
+    side = dataset.out_px
+    batches = range(0, len(dataset), batch_size)
+    bar = tqdm(batches, desc=desc, unit="batch", disable=not progress, leave=False)
+    for start in bar:
+        batch = collate_grasp_batch([dataset[i] for i in range(start, min(start + batch_size, len(dataset)))])
+        raw = net.forward(batch["input"])
+        for b, (image_id, rects) in enumerate(zip(batch["image_id"], batch["rectangles"])):
+            truths = in_crop(rects, side)
+            if not truths:
+                skipped += 1
+                continue
+            maps = postprocess({k: v[b] for k, v in raw.items()})
+            best = decode_grasps(maps, max_grasps=1)
+            grasp_ok, class_ok = score_image(best[0] if best else None, truths)
+            grasp_flags.append(grasp_ok)
+            per_image[str(image_id)] = grasp_ok
+            if class_ok is not None:
+                class_flags.append(class_ok)
+    return {
+        "images": len(grasp_flags),
+        "images_without_truth": skipped,
+        "grasp_accuracy": float(np.mean(grasp_flags)) if grasp_flags else None,
+        "class_accuracy": float(np.mean(class_flags)) if class_flags else None,
+        "per_image": per_image,
+    }
+
+
+def time_inference(net: GraspNetwork, dataset: GraspDataset, *, images: int = 30, warmup: int = 3) -> dict:
+    """Median and p90 ms of one batch-1 forward pass, and of post-processing plus decoding, over `images`."""
+    forward_ms, decode_ms = [], []
+    n = min(images, len(dataset))
+    for i in range(warmup + n):
+        x = dataset[i % len(dataset)]["input"][None]
+        t0 = time.perf_counter()
+        raw = net.forward(x)
+        t1 = time.perf_counter()
+        decode_grasps(postprocess({k: v[0] for k, v in raw.items()}), max_grasps=5)
+        t2 = time.perf_counter()
+        if i >= warmup:
+            forward_ms.append((t1 - t0) * 1e3)
+            decode_ms.append((t2 - t1) * 1e3)
+    return {"ms_median": float(np.median(forward_ms)), "ms_p90": float(np.percentile(forward_ms, 90)),
+            "decode_ms_median": float(np.median(decode_ms)), "threads": torch.get_num_threads(),
+            "precision": net.precision, "timed_images": n}

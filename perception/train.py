@@ -1,0 +1,294 @@
+"""Train a grasp network (CE-GR-NET, its no-exchange ablation, or GR-ConvNet) on a grasp dataset.
+
+    python -m perception.train --model cegrnet --data data/cell --out runs/cegrnet --steps 3000 \
+        --weights-out perception/weights/cegrnet.pt
+
+Protocol: the dataset is split once by `perception.splits.evaluation_split` (seeded by --split-seed):
+held-out objects for the object-wise test, held-out images for the image-wise test, a validation part
+for model selection and the training part; no image is in two parts. Adam (lr 1e-3), batch 8, the loss
+of Eq. 9 (`perception.losses`), training augmentation on the training part only. Every --val-every
+steps the model is scored on the validation part with the rectangle metric (no augmentation); the best
+by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
+optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
+OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt (and the card beside it).
+
+The same command with the same seed gives the same weights (batch order, augmentation and
+initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import shlex
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Subset
+from tqdm import tqdm
+
+from perception import fast_path
+from perception.exceptions import PerceptionError
+from perception.experiment_data import dataset_parts, read_part
+from perception.grasp_dataset import GraspDataset, collate_grasp_batch
+from perception.grasp_evaluation import evaluate_network
+from perception.grasp_network import GraspNetwork
+from perception.losses import LossWeights, grasp_loss
+from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
+from perception.weights_io import load_state_into, save_weights
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m perception.train", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    p.add_argument("--model", choices=MODEL_NAMES, default="cegrnet", help="network to train (default: cegrnet)")
+    p.add_argument("--data", required=True, type=Path, help="dataset root (cell, Cornell or Jacquard layout)")
+    p.add_argument("--out", type=Path, default=None, help="run directory (default: runs/MODEL)")
+    p.add_argument("--steps", type=int, default=3000, help="optimiser steps (default: 3000)")
+    p.add_argument("--batch-size", type=int, default=8, help="images per step (default: 8, as the paper)")
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 1e-3)")
+    p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and augmentation")
+    p.add_argument("--split-seed", type=int, default=0, help="seed of the train/val/test split (default: 0)")
+    p.add_argument("--val-every", type=int, default=250, help="validate and checkpoint every N steps (default: 250)")
+    p.add_argument("--val-images", type=int, default=None, help="score at most N validation images (default: all)")
+    p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
+                   help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
+    p.add_argument("--sparsity", type=float, default=LossWeights().sparsity,
+                   help="L1 weight on the own-half BatchNorm gammas (CE-GR-NET only; default: %(default)s)")
+    p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    p.add_argument("--weights-out", type=Path, default=None, help="copy the best weights here at the end")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = p.parse_args(argv)
+    for name in ("steps", "batch_size", "val_every"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1")
+    if args.workers < 0:
+        p.error("--workers must be >= 0")
+    if args.val_images is not None and args.val_images < 1:
+        p.error("--val-images must be >= 1")
+    if not args.lr > 0:
+        p.error("--lr must be > 0")
+    if args.out is None:
+        args.out = Path("runs") / args.model
+    return args
+
+
+def epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
+    """The shuffled order of the training images in `epoch` (seeded by seed and epoch)."""
+    return np.random.default_rng([seed, epoch]).permutation(n)
+
+
+def plot_curves(history: list[dict], validations: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_loss, ax_acc) = plt.subplots(1, 2, figsize=(11, 4))
+    steps = [h["step"] for h in history]
+    loss = np.array([h["loss"] for h in history])
+    ax_loss.plot(steps, loss, lw=0.5, alpha=0.4, label="per step")
+    if len(loss) > 1:
+        k = max(1, len(loss) // 50)
+        smooth = np.convolve(loss, np.ones(k) / k, mode="valid")
+        ax_loss.plot(steps[k - 1:], smooth, lw=1.5, label=f"mean of {k}")
+    ax_loss.set_yscale("log")
+    ax_loss.set_xlabel("step")
+    ax_loss.set_ylabel("training loss (Eq. 9)")
+    ax_loss.legend()
+    if validations:
+        vs = [v["step"] for v in validations]
+        ax_acc.plot(vs, [100 * (v["grasp_accuracy"] or 0) for v in validations], "o-", label="grasp (rectangle metric)")
+        ax_acc.plot(vs, [100 * (v["class_accuracy"] or 0) for v in validations], "s-", label="class")
+    ax_acc.set_xlabel("step")
+    ax_acc.set_ylabel("validation accuracy (%)")
+    ax_acc.set_ylim(0, 100)
+    ax_acc.legend(loc="lower right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def model_card(metrics: dict) -> str:
+    """A markdown model card from the run's metrics record."""
+    best = metrics["best"] or {}
+    lines = [
+        f"# {metrics['model']} weights", "",
+        f"Trained by this project's own command on data made by `python -m perception.make_dataset`.", "",
+        "```bash", metrics["command"], "```", "",
+        "| field | value |", "|---|---|",
+        f"| architecture | `{metrics['model']}`, {metrics['parameters']:,} parameters |",
+        f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
+        f"| split (seed {metrics['split_seed']}) | train {metrics['split_sizes']['train']}, val {metrics['split_sizes']['val']}, "
+        f"test image-wise {metrics['split_sizes']['test_image']}, test object-wise {metrics['split_sizes']['test_object']} |",
+        f"| training | seed {metrics['seed']}, {metrics['steps']} steps of batch {metrics['batch_size']} "
+        f"({metrics['epochs']:.1f} epochs), Adam lr {metrics['lr']}, precision {metrics['precision']} |",
+        f"| wall time | {metrics['wall_seconds'] / 60:.1f} min on {metrics['machine']} |",
+        f"| best step | {best.get('step')} |",
+        f"| validation grasp accuracy | {100 * best.get('grasp_accuracy', 0):.1f} % ({best.get('images')} images) |",
+        f"| validation class accuracy | {100 * (best.get('class_accuracy') or 0):.1f} % |",
+    ]
+    if metrics.get("exchange"):
+        per_layer = "; ".join(
+            f"layer {i + 1}: RGB {r['rgb_under_threshold']}/{r['channels'] // 2} and depth "
+            f"{r['depth_under_threshold']}/{r['channels'] // 2} own-half gammas under theta, "
+            f"{r['rgb_from_depth']} + {r['depth_from_rgb']} channels exchanged"
+            for i, r in enumerate(metrics["exchange"]))
+        lines.append(f"| channel exchange (best weights) | {per_layer} |")
+    lines += ["", "Test-split figures come from `python -m perception.evaluate` (see the README).", ""]
+    return "\n".join(lines)
+
+
+def dataset_seed(root: Path) -> int | None:
+    try:
+        return int(json.loads((root / "dataset_card.json").read_text())["config"]["seed"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def train(args: argparse.Namespace) -> dict:
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    precision = fast_path.resolve_precision(args.precision)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    last_path = out / "last.pt"
+    if last_path.exists() and not args.resume:
+        raise PerceptionError(f"{out} already holds a run (last.pt); use --resume to continue it or another --out")
+
+    lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
+    if len(parts["train"]) < args.batch_size:
+        raise PerceptionError(f"{args.data}: only {len(parts['train'])} training images, fewer than one batch")
+    progress = not args.quiet
+    train_ds = GraspDataset(read_part(lazy, parts["train"], what="training scenes", progress=progress),
+                            train=True, seed=args.seed)
+    val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]
+    if not val_indices:
+        raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
+    val_ds = GraspDataset(read_part(lazy, val_indices, what="validation scenes", progress=progress), train=False)
+
+    torch.manual_seed(args.seed)
+    config = ModelConfig(name=args.model)
+    model = fast_path.prepare_model(build_model(config), precision)
+    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    weights = LossWeights(sparsity=args.sparsity)
+    steps_per_epoch = len(train_ds) // args.batch_size
+    state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
+    if args.resume:
+        if not last_path.exists():
+            raise PerceptionError(f"--resume: {last_path} does not exist")
+        ckpt = torch.load(last_path, map_location="cpu", weights_only=True)
+        if ckpt["model"] != args.model:
+            raise PerceptionError(f"--resume: {last_path} is a {ckpt['model']} run, not {args.model}")
+        load_state_into(model, ckpt["state_dict"], source=str(last_path))
+        optimizer.load_state_dict(ckpt["optimizer"])
+        torch.set_rng_state(ckpt["torch_rng"])
+        state = ckpt["state"]
+
+    command = "python -m perception.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) \
+        if sys.argv and sys.argv[0].endswith("train.py") else "python -m perception.train (called from Python)"
+    sparsity = getattr(model, "sparsity_penalty", None)
+    t_start = time.perf_counter() - state["wall_seconds"]
+    bar = tqdm(total=args.steps, initial=state["step"], desc=f"train {args.model}", unit="step", disable=not progress)
+
+    def validate() -> dict:
+        net = GraspNetwork(model, config, precision=precision)
+        result = evaluate_network(net, val_ds, progress=progress, desc="validate")
+        model.train()
+        record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
+                  "class_accuracy": result["class_accuracy"]}
+        if hasattr(model, "exchange_report"):
+            record["exchange"] = model.exchange_report()
+        return record
+
+    model.train()
+    while state["step"] < args.steps:
+        epoch, position = divmod(state["step"], steps_per_epoch)
+        order = epoch_order(len(train_ds), args.seed, epoch)[position * args.batch_size: steps_per_epoch * args.batch_size]
+        train_ds.set_epoch(epoch)
+        loader = DataLoader(Subset(train_ds, order.tolist()), batch_size=args.batch_size, shuffle=False,
+                            num_workers=args.workers, collate_fn=collate_grasp_batch, drop_last=True,
+                            persistent_workers=False)
+        for batch in loader:
+            with fast_path.autocast(precision):
+                outputs = model(fast_path.prepare_input(batch["input"], precision))
+            loss, parts_loss = grasp_loss(outputs, batch["targets"], weights,
+                                          sparsity_penalty=sparsity() if sparsity is not None else None)
+            if not math.isfinite(float(loss.detach())):
+                raise PerceptionError(f"the loss became {float(loss)} at step {state['step']}; try a lower --lr")
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            state["step"] += 1
+            state["history"].append({"step": state["step"], "loss": float(loss.detach()), **parts_loss})
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(loss.detach()):.4f}", epoch=epoch)
+            if state["step"] % args.val_every == 0 or state["step"] == args.steps:
+                record = validate()
+                state["validations"].append(record)
+                key = (record["grasp_accuracy"] or 0.0, record["class_accuracy"] or 0.0)
+                best = state["best"]
+                if best is None or key > (best["grasp_accuracy"] or 0.0, best["class_accuracy"] or 0.0):
+                    state["best"] = record
+                    save_weights(out / "best.pt", model, config, {"step": state["step"], "validation": record,
+                                                                  "command": command})
+                state["wall_seconds"] = time.perf_counter() - t_start
+                torch.save({"model": args.model, "state_dict": model.state_dict(), "optimizer": optimizer.state_dict(),
+                            "torch_rng": torch.get_rng_state(), "state": state}, last_path)
+                bar.write(f"step {state['step']}: val grasp {100 * (record['grasp_accuracy'] or 0):.1f} %, "
+                          f"class {100 * (record['class_accuracy'] or 0):.1f} %"
+                          + (f", exchanged {[r['rgb_from_depth'] + r['depth_from_rgb'] for r in record['exchange']]}"
+                             if "exchange" in record else ""))
+            if state["step"] >= args.steps:
+                break
+    bar.close()
+    state["wall_seconds"] = time.perf_counter() - t_start
+
+    metrics = {
+        "model": args.model, "command": command, "parameters": count_parameters(model),
+        "data": str(args.data), "dataset_scenes": len(lazy), "dataset_seed": dataset_seed(Path(args.data)),
+        "split_seed": args.split_seed, "split_sizes": {k: len(v) for k, v in parts.items()},
+        "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
+        "epochs": state["step"] / steps_per_epoch, "precision": precision, "sparsity": args.sparsity,
+        "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
+        "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads",
+        "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
+        "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
+    }
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    (out / "history.json").write_text(json.dumps(state["history"]))
+    plot_curves(state["history"], state["validations"], out / "training_curves.png",
+                f"{args.model}: {state['step']} steps, batch {args.batch_size}")
+    card = model_card(metrics)
+    (out / "MODEL_CARD.md").write_text(card)
+    if args.weights_out is not None:
+        args.weights_out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(out / "best.pt", args.weights_out)
+        args.weights_out.with_suffix(".md").write_text(card)
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        metrics = train(args)
+    except PerceptionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    best = metrics["best"] or {}
+    print(f"{metrics['model']}: {metrics['steps']} steps in {metrics['wall_seconds'] / 60:.1f} min; best step "
+          f"{best.get('step')}: val grasp {100 * (best.get('grasp_accuracy') or 0):.1f} %, class "
+          f"{100 * (best.get('class_accuracy') or 0):.1f} %; run in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,227 @@
+"""Grasp networks: shapes, sizes, Algorithm 1, the loss, weights files, decoding, training and evaluation."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from cell.dataset.generate import DatasetConfig, run
+from perception import evaluate, fast_path, train
+from perception.grasp_decoding import PredictedMaps, decode_grasps, find_peaks, postprocess
+from perception.grasp_maps import rectangles_to_maps, width_to_map
+from perception.grasp_network import GraspNetwork, median_depth_m
+from perception.grasp_rectangle import GraspRectangle
+from perception.losses import grasp_loss
+from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
+from perception.models.channel_exchange import SharedConvExchange, exchange_channels, exchange_masks
+from perception.weights_io import WeightsError, load_weights, save_weights
+
+PAPER_PARAMETERS = 1.9e6
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("grasp_nets") / "data"
+    run(DatasetConfig(out=str(out), scenes=8, seed=11, width_px=320, height_px=240), progress=False)
+    return out
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_output_shapes_and_parameter_count(name):
+    model = build_model(ModelConfig(name))
+    out = model(torch.zeros(2, 4, 224, 224))
+    assert {k: tuple(v.shape) for k, v in out.items()} == {
+        "quality": (2, 1, 224, 224), "cos2": (2, 1, 224, 224), "sin2": (2, 1, 224, 224),
+        "width": (2, 1, 224, 224), "class_logits": (2, 14, 224, 224)}
+    n = count_parameters(model)
+    print(f"{name}: {n:,} parameters")
+    assert abs(n - PAPER_PARAMETERS) <= 0.1 * PAPER_PARAMETERS
+
+
+def test_algorithm_1_swaps_exactly_the_expected_channels():
+    # 8 channels: C1 = 0..3, C2 = 4..7.
+    g_rgb = torch.tensor([0.001, 1.0, 0.001, 0.5, 0.001, 1.0, 1.0, 0.001])
+    g_depth = torch.tensor([1.0, 1.0, 0.001, 0.001, 1.0, 0.001, 0.001, 0.001])
+    rgb_from_depth, depth_from_rgb = exchange_masks(g_rgb, g_depth, 0.02)
+    # C1: RGB 0 is small and depth 0 is not -> swapped; RGB 2 small but depth 2 small too -> kept.
+    assert rgb_from_depth.tolist() == [True, False, False, False, False, False, False, False]
+    # C2: depth 5, 6 small with RGB large -> swapped; 7 both small -> kept; 4 depth large -> kept.
+    assert depth_from_rgb.tolist() == [False, False, False, False, False, True, True, False]
+    x_rgb = torch.arange(8.0).view(1, 8, 1, 1)
+    x_depth = -torch.arange(8.0).view(1, 8, 1, 1) - 100
+    y_rgb, y_depth = exchange_channels(x_rgb, x_depth, g_rgb, g_depth, 0.02)
+    assert y_rgb.flatten().tolist() == [-100.0, 1, 2, 3, 4, 5, 6, 7]
+    assert y_depth.flatten().tolist() == [-100.0, -101, -102, -103, -104, 5, 6, -107]
+
+
+def test_exchange_layer_reports_and_ablation_exchanges_nothing():
+    layer = SharedConvExchange(4, 8, 3, 1, 1)
+    with torch.no_grad():
+        layer.bn_rgb.weight[:] = torch.tensor([0.0, 1, 1, 1, 1, 1, 1, 1])
+        layer.bn_depth.weight[:] = torch.tensor([1.0, 1, 1, 1, 0, 0, 1, 1])
+    assert layer.exchanged_channels() == {"rgb_from_depth": 1, "depth_from_rgb": 2, "rgb_under_threshold": 1,
+                                          "depth_under_threshold": 2, "channels": 8}
+    x = torch.randn(1, 4, 5, 5)
+    layer.eval()
+    y_rgb, _ = layer(x, 2 * x)
+    expected = torch.relu(layer.bn_depth(layer.conv(2 * x)))[:, 0]
+    assert torch.allclose(y_rgb[:, 0], expected)
+    off = build_model(ModelConfig("cegrnet_noexchange"))
+    assert not any(layer.exchange for layer in off.exchange_layers)
+
+
+def test_sparsity_penalty_covers_each_branch_own_half():
+    model = build_model(ModelConfig("cegrnet"))
+    # 2 exchange layers of 64 channels: 32 RGB + 32 depth gammas each, all initialised to 1.
+    assert float(model.sparsity_penalty().detach()) == pytest.approx(2 * 64)
+    model.sparsity_penalty().backward()
+    g = model.exchange_layers[0].bn_rgb.weight.grad
+    assert torch.all(g[:32] == 1) and torch.all(g[32:] == 0)
+
+
+def test_loss_is_zero_for_perfect_maps_and_ignores_unknown_class():
+    rect = GraspRectangle((30.0, 30.0), 0.3, 30.0, 10.0, category=4)
+    unknown = GraspRectangle((10.0, 50.0), 0.0, 12.0, 6.0, category=-1)
+    maps = rectangles_to_maps([rect, unknown], (64, 64))
+    targets = {k: torch.from_numpy(getattr(maps, k))[None] for k in ("quality", "cos2", "sin2", "width")}
+    targets["class_id"] = torch.from_numpy(maps.class_id.astype(np.int64))[None]
+    logits = torch.full((1, 14, 64, 64), -20.0)
+    logits.scatter_(1, targets["class_id"].clamp(max=13)[:, None], 20.0)
+    outputs = {k: v[:, None] for k, v in targets.items() if k != "class_id"}
+    outputs["class_logits"] = logits
+    total, parts = grasp_loss(outputs, targets)
+    assert float(total) < 1e-6 and set(parts) == {"quality", "cos2", "sin2", "width", "class"}
+    wrong = dict(outputs, quality=outputs["quality"] + 0.5)
+    assert float(grasp_loss(wrong, targets)[0]) > 0.1
+
+
+def test_weights_round_trip_and_wrong_architecture(tmp_path):
+    torch.manual_seed(0)
+    model = build_model(ModelConfig("grconvnet"))
+    model.eval()
+    x = torch.randn(1, 4, 64, 64)
+    path = tmp_path / "g.pt"
+    save_weights(path, model, ModelConfig("grconvnet"), {"note": "test"})
+    loaded, config, meta = load_weights(path)
+    assert config.name == "grconvnet" and meta == {"note": "test"}
+    with torch.no_grad():
+        assert torch.equal(model(x)["quality"], loaded(x)["quality"])
+    # The file names its architecture; forcing it into another one is refused with a clear error.
+    record = torch.load(path, weights_only=True)
+    record["config"]["name"] = "cegrnet"
+    bad = tmp_path / "bad.pt"
+    torch.save(record, bad)
+    with pytest.raises(WeightsError, match="do not fit the CEGRNet architecture"):
+        load_weights(bad)
+    with pytest.raises(WeightsError, match="expected 'cegrnet'"):
+        load_weights(path, expect="cegrnet")
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a torch file")
+    with pytest.raises(WeightsError, match="not a readable weights file"):
+        load_weights(junk)
+
+
+def test_peaks_and_decoded_grasp_read_the_maps():
+    q = np.zeros((64, 64), np.float32)
+    q[20, 30], q[50, 10], q[21, 31] = 0.9, 0.6, 0.8  # (21, 31) is within 10 px of the best peak
+    peaks = find_peaks(q, min_distance_px=10, threshold=0.2)
+    assert peaks.tolist() == [[20, 30], [50, 10]]
+    assert find_peaks(q, mask=np.zeros_like(q, bool)).shape == (0, 2)
+    theta = 0.4
+    maps = PredictedMaps(quality=q, angle_rad=np.full_like(q, theta), width_px=np.full_like(q, 40.0),
+                         class_id=np.full(q.shape, 5), object_class_id=np.full(q.shape, 5),
+                         class_probability=np.ones_like(q))
+    best = decode_grasps(maps, max_grasps=1)[0]
+    assert best.center_uv_px == (30.0, 20.0) and best.theta_rad == pytest.approx(theta)
+    assert best.width_px == pytest.approx(40.0) and best.category == 5 and best.quality == pytest.approx(0.9)
+
+
+def test_postprocess_recovers_angle_and_width_from_raw_maps():
+    s = 64
+    raw = {"quality": np.zeros((1, s, s), np.float32), "cos2": np.full((1, s, s), math.cos(2 * -0.7), np.float32),
+           "sin2": np.full((1, s, s), math.sin(2 * -0.7), np.float32),
+           "width": np.full((1, s, s), float(width_to_map(60.0)), np.float32),
+           "class_logits": np.zeros((14, s, s), np.float32)}
+    raw["quality"][0, 28:36, 28:36] = 1.0
+    raw["class_logits"][7] = 3.0
+    maps = postprocess(raw)
+    g = decode_grasps(maps, max_grasps=1)[0]
+    assert abs(g.u_px - 31.5) <= 1 and abs(g.v_px - 31.5) <= 1
+    assert g.theta_rad == pytest.approx(-0.7, abs=1e-5) and g.width_px == pytest.approx(60.0, rel=1e-4)
+    assert g.category == 7
+
+
+def test_median_depth_ignores_missing_pixels():
+    d = np.full((20, 20), 0.7, np.float32)
+    d[8:12, 8:12] = 0.0
+    d[10, 10] = np.nan
+    assert median_depth_m(d, 10, 10) == pytest.approx(0.7)
+    assert median_depth_m(np.zeros((5, 5), np.float32), 2, 2) is None
+
+
+def test_fast_path_matches_fp32_on_random_input():
+    torch.manual_seed(1)
+    model = build_model(ModelConfig("cegrnet"))
+    model.eval()
+    x = torch.randn(1, 4, 96, 96)
+    fp32 = GraspNetwork(model, ModelConfig("cegrnet"), precision="fp32").forward(x)
+    fast = GraspNetwork(model, ModelConfig("cegrnet"), precision="fast").forward(x)
+    assert fast["quality"].dtype == np.float32
+    scale = np.abs(fp32["quality"]).max() + 1e-6
+    assert np.abs(fast["quality"] - fp32["quality"]).max() < 0.1 * scale
+    with pytest.raises(ValueError, match="precision"):
+        fast_path.resolve_precision("fp16")
+
+
+def _train(tiny_dataset, out, steps, seed=0, extra=()):
+    return train.main(["--model", "cegrnet", "--data", str(tiny_dataset), "--out", str(out), "--steps", str(steps),
+                       "--batch-size", "2", "--val-every", str(steps), "--seed", str(seed), "--workers", "0",
+                       "--quiet", *extra])
+
+
+def test_twenty_training_steps_lower_the_loss(tiny_dataset, tmp_path):
+    assert _train(tiny_dataset, tmp_path / "run", 20) == 0
+    history = json.loads((tmp_path / "run" / "history.json").read_text())
+    losses = [h["loss"] for h in history]
+    assert len(losses) == 20
+    assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:5])
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["steps"] == 20 and metrics["best"]["images"] >= 1
+    assert (tmp_path / "run" / "training_curves.png").stat().st_size > 10_000
+    assert "python -m perception.train" in (tmp_path / "run" / "MODEL_CARD.md").read_text()
+
+
+def test_same_seed_same_weights_and_resume_continues_exactly(tiny_dataset, tmp_path):
+    assert _train(tiny_dataset, tmp_path / "a", 4) == 0
+    assert _train(tiny_dataset, tmp_path / "b", 4) == 0
+    assert _train(tiny_dataset, tmp_path / "c", 4, seed=1) == 0
+    # Resume: 2 steps, then continue to 4 from last.pt.
+    assert _train(tiny_dataset, tmp_path / "r", 2) == 0
+    assert _train(tiny_dataset, tmp_path / "r", 4, extra=("--resume",)) == 0
+    a, b, c, r = (torch.load(tmp_path / d / "last.pt", weights_only=True)["state_dict"] for d in "abcr")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert all(torch.equal(a[k], r[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+    # An existing run is not overwritten silently.
+    assert _train(tiny_dataset, tmp_path / "a", 4) == 2
+
+
+def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
+    torch.manual_seed(0)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    out = tmp_path / "eval.json"
+    assert evaluate.main(["--weights", str(weights), str(weights), "--data", str(tiny_dataset), "--split", "all",
+                          "--json", str(out), "--timing-images", "2", "--quiet"]) == 0
+    results = json.loads(out.read_text())["results"]
+    assert len(results) == 2
+    for key in ("weights", "split", "images", "grasp_accuracy", "class_accuracy", "ms_median"):
+        assert key in results[0]
+    assert results[0]["split"] == "all" and results[0]["images"] >= 1
+    assert "grasp acc" in capsys.readouterr().out
+    assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
+    assert "no such weights file" in capsys.readouterr().err
