@@ -5,8 +5,9 @@
     print(summary.grasp_success_rate)
 
 For finer control: `cell = build_cell(config)`, `planner = make_planner("oracle")`,
-`episode = Episode(cell, planner, EpisodeConfig(...))`, then `episode.step()` per physics step, or
-`episode.run()`; `cell.observe()` renders the camera at any time.
+`episode = Episode(cell, planner, EpisodeConfig(...))` (or `build_episode(config, EpisodeConfig(...))`),
+then `episode.step()` per physics step, or `episode.run()`; `cell.observe()` renders the camera at any time.
+The browser view of a live episode: `cell.viewer.live.LiveSession`.
 """
 
 from __future__ import annotations
@@ -20,31 +21,62 @@ from cell.metrics import EpisodeSummary
 from cell.planners import make_planner
 from cell.world import Cell, build_cell
 
-__all__ = ["CellConfig", "EpisodeConfig", "Episode", "EpisodeSummary", "Cell", "build_cell", "make_planner", "run_episode"]
+__all__ = ["CellConfig", "EpisodeConfig", "Episode", "EpisodeSummary", "Cell", "build_cell", "build_episode",
+           "make_planner", "run_episode"]
 
 
-def run_episode(config: CellConfig, episode: EpisodeConfig, *, out_dir: Path | str | None = None,
-                record_path: str | None = None, progress: bool = False) -> EpisodeSummary:
-    """Build the cell, run one episode, write summary.json and events.jsonl to `out_dir` if given."""
+def build_episode(config: CellConfig, episode: EpisodeConfig, *, events_path: Path | None = None) -> Episode:
+    """The planner, the cell (its bins placed for the episode's targets) and the episode, ready to step."""
     planner = make_planner(episode.planner)
     if config.bins.targets is None:
         config.bins.targets = tuple(episode.targets) if episode.targets is not None else None
     cell = build_cell(config)
+    try:
+        return Episode(cell, planner, episode, events_path=events_path)
+    except BaseException:
+        cell.close()
+        raise
+
+
+def run_episode(config: CellConfig, episode: EpisodeConfig, *, out_dir: Path | str | None = None,
+                record_path: str | None = None, save_states: Path | str | None = None,
+                progress: bool = False) -> EpisodeSummary:
+    """Build the cell, run one episode, write summary.json and events.jsonl to `out_dir` if given.
+
+    `record_path`: film it to MP4; `save_states`: record it for `python -m cell.replay DIR`.
+    """
+    make_planner(episode.planner)  # an unknown planner is refused before anything is written
     out = Path(out_dir) if out_dir is not None else None
+    if save_states is not None:
+        from cell.viewer.recording import prepare_directory
+
+        prepare_directory(Path(save_states))  # a bad directory is refused before the episode runs
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    ep = Episode(cell, planner, episode, events_path=out / "events.jsonl" if out else None)
-    recorder = None
-    if record_path:
-        from cell.recorder import VideoRecorder
-
-        recorder = VideoRecorder(cell.model, record_path)
-        ep.on_step = recorder.maybe_capture
+    ep = build_episode(config, episode, events_path=out / "events.jsonl" if out else None)
+    cell = ep.cell
+    hooks, closers = [], []
     try:
+        if record_path:
+            from cell.recorder import VideoRecorder
+
+            video = VideoRecorder(cell.model, record_path)
+            hooks.append(video.maybe_capture)
+            closers.append(video.close)
+        if save_states is not None:
+            from cell.viewer.episode_view import EpisodeView
+            from cell.viewer.recording import StateRecorder
+
+            view = EpisodeView(ep)
+            states = StateRecorder(Path(save_states), view)
+            hooks.append(lambda data: states.record())
+            closers.extend([states.close, view.close])
+        if hooks:
+            ep.on_step = hooks[0] if len(hooks) == 1 else (lambda data: [h(data) for h in hooks])
         summary = ep.run(progress=progress)
     finally:
-        if recorder is not None:
-            recorder.close()
+        for close in closers:
+            close()
         cell.close()
     if out is not None:
         (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2))

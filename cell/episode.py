@@ -21,7 +21,7 @@ from cell.config import CellConfig
 from cell.exceptions import ConfigError
 from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.metrics import EpisodeSummary
-from cell.planners import Planner, make_planner
+from cell.planners import Planner, PlanOutput, make_planner
 from cell.world import OBSERVE_Q_RAD, Cell, build_cell
 from cell.waste import CATEGORIES, OTHER_CATEGORY
 from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
@@ -146,6 +146,8 @@ class Episode:
         self._wall_start = time.perf_counter()
         self.on_step = None
         """Optional callback(data) after every physics step (a recorder, a viewer)."""
+        self.last_plan: PlanOutput | None = None
+        """The latest planner output (for the viewer's overlays)."""
 
     # --- bookkeeping ----------------------------------------------------------------------------
     def _log(self, attempt: Attempt) -> None:
@@ -175,6 +177,7 @@ class Episode:
     def _try_start_pick(self) -> None:
         cell = self.cell
         out = self.planner.plan(cell, targets=self.targets)
+        self.last_plan = out
         self.state.planner_ms.append(sum(out.timing_ms.values()))
         for k, v in out.timing_ms.items():
             self.state.timing.setdefault(k, []).append(v)
@@ -333,6 +336,11 @@ class Episode:
                 last = now
         bar.close()
         return self.close()
+
+    @property
+    def objects_spawned(self) -> int:
+        """Objects that have entered the belt so far."""
+        return self._spawned
 
     def _left_count(self) -> int:
         return self._spawned - len(self.cell.pool.active_slots())
