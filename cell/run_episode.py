@@ -4,6 +4,10 @@
 
 Headless by default. Writes DIR/summary.json (metrics), DIR/events.jsonl (one line per attempt) and
 prints a summary table. `--record PATH.mp4` also films the episode from an overview camera.
+
+`--viewer` serves the browser view on http://127.0.0.1:PORT/ (default 8080) and runs the episode live,
+in real time (pacing, pause, belt speed and more in the view); when it ends the view stays open until
+Ctrl+C. `--save-states DIR` records the episode for `python -m cell.replay DIR`.
 """
 
 from __future__ import annotations
@@ -54,6 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--record", default=None, metavar="PATH.mp4", help="film the episode to an MP4 file")
     parser.add_argument("--out", default="out/episode", metavar="DIR", help="output directory (default %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--viewer", action="store_true", help="watch and steer the episode in a browser (viser)")
+    parser.add_argument("--port", type=int, default=8080, help="port of the viewer on 127.0.0.1 (default %(default)s)")
+    parser.add_argument("--save-states", default=None, metavar="DIR",
+                        help="record the episode to DIR for `python -m cell.replay DIR`")
     add_cell_arguments(parser)
     args = parser.parse_args(argv)
     if args.objects is not None and args.objects < 1:
@@ -73,10 +81,35 @@ def main(argv: list[str] | None = None) -> int:
         )
         if episode_cfg.objects is None and episode_cfg.duration_s is None:
             episode_cfg.objects = 20
+        if args.viewer:
+            return run_with_viewer(args, cfg, episode_cfg)
         summary = run_episode(cfg, episode_cfg, out_dir=Path(args.out), record_path=args.record,
-                              progress=not args.quiet and sys.stderr.isatty())
+                              save_states=args.save_states, progress=not args.quiet and sys.stderr.isatty())
+    print_results(args, summary)
+    return 0
+
+
+def print_results(args: argparse.Namespace, summary) -> None:
     print(summary.table())
-    print(f"wrote {args.out}/summary.json and {args.out}/events.jsonl" + (f" and {args.record}" if args.record else ""))
+    extra = "".join(f" and {p}" for p in (args.record, args.save_states) if p)
+    print(f"wrote {args.out}/summary.json and {args.out}/events.jsonl{extra}", flush=True)
+
+
+def run_with_viewer(args: argparse.Namespace, cfg, episode_cfg: EpisodeConfig) -> int:
+    """The episode live in the browser view; the view stays open after it ends, until Ctrl+C."""
+    from cell.viewer.live import LiveSession
+
+    def finished(summary) -> None:
+        print_results(args, summary)
+        print("the episode has ended; the view stays open (Reset runs another): Ctrl+C quits", flush=True)
+
+    session = LiveSession(cfg, episode_cfg, port=args.port, out_dir=Path(args.out), save_states=args.save_states,
+                          record_path=args.record, on_finished=finished)
+    print(f"viewer: open {session.view.url} in a browser (Ctrl+C quits)", flush=True)
+    try:
+        session.run()
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
     return 0
 
 
