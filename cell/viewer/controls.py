@@ -100,6 +100,10 @@ class LiveControls:
         """A notice or an error under the controls ('' clears it)."""
         self._message.content = text
 
+    @property
+    def message(self) -> str:
+        return self._message.content
+
     def show_settings(self, *, planner: str, seed: int, belt_speed_mps: float, spawn_rate_per_s: float) -> None:
         """Put the session's actual settings back into the GUI (after a refused change or a reset)."""
         self._planner.value = planner

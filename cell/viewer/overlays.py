@@ -49,13 +49,20 @@ def _lut(name: str) -> np.ndarray:
     return (colormaps[name](np.linspace(0.0, 1.0, 256))[:, :3] * 255).astype(np.uint8)
 
 
+DEPTH_BEYOND_MEDIAN_M = 0.03
+"""The depth colours span from the nearest percent of the pixels to this far beyond the median (the belt,
+in the cell's view): objects on the belt get the whole colour range, bins and floor saturate."""
+
+
 def depth_colormap(depth_m: np.ndarray) -> np.ndarray:
-    """z-depth (H, W) in metres to RGB: near is bright (turbo colours over the 2-98 % range), missing black."""
+    """z-depth (H, W) in metres to RGB (turbo): near is bright red, far dark blue, missing black."""
     valid = depth_m > 0
     out = np.zeros((*depth_m.shape, 3), np.uint8)
     if not valid.any():
         return out
-    lo, hi = np.percentile(depth_m[valid], [2, 98])
+    near, median = np.percentile(depth_m[valid], [1, 50])
+    hi = median + DEPTH_BEYOND_MEDIAN_M
+    lo = min(near, hi - 0.05)
     t = np.clip((hi - depth_m) / max(hi - lo, 1e-6), 0.0, 1.0)
     out[valid] = _lut("turbo")[(t[valid] * 255).astype(np.uint8)]
     return out

@@ -18,16 +18,17 @@ class Panels:
         blank = np.full((h, w, 3), 40, np.uint8)
         with gui.add_folder("Stats"):
             self._stats = gui.add_markdown("waiting for the episode ...")
-            self._plot = gui.add_uplot(
-                data=(np.zeros(1), np.zeros(1), np.zeros(1)),
-                series=({"label": "sim time (s)"}, {"label": "grasp success %", "stroke": "#28c850", "width": 2},
-                        {"label": "sort accuracy %", "stroke": "#3c78e6", "width": 2}),
-                title="success over time", scales={"x": {"time": False}, "y": {"range": (0.0, 100.0)}}, aspect=1.6)
         with gui.add_folder("Camera"):
             self._rgb = gui.add_image(blank, label="RGB with grasps and detections", format="jpeg")
-            self._depth = gui.add_image(blank, label="depth (near is bright)", format="jpeg")
-            self._quality = gui.add_image(blank, label="grasp quality", format="jpeg", visible=False)
             self._quality_note = gui.add_markdown(NO_QUALITY_NOTE)
+            self._quality = gui.add_image(blank, label="grasp quality", format="jpeg", visible=False)
+            self._depth = gui.add_image(blank, label="depth (near: red, belt: blue)", format="jpeg")
+        with gui.add_folder("Success over time"):
+            self._plot = gui.add_uplot(
+                data=(np.zeros(1), np.full(1, np.nan), np.full(1, np.nan)),
+                series=({"label": "sim time (s)"}, {"label": "grasp success %", "stroke": "#28c850", "width": 2},
+                        {"label": "sort accuracy %", "stroke": "#3c78e6", "width": 2}),
+                scales={"x": {"time": False}, "y": {"range": (0.0, 105.0)}}, aspect=1.6)
         self._last_markdown = ""
         self._last_history_key = None
 
@@ -38,7 +39,7 @@ class Panels:
             self._stats.content = text
             self._last_markdown = text
         key = (len(history), history[-1].time_s if history else None)
-        if key != self._last_history_key:
+        if history and key != self._last_history_key:
             self._plot.data = success_series(history)
             self._last_history_key = key
 
