@@ -76,6 +76,8 @@ class ReplaySession:
         if "seek_s" in changes:
             self.seek(changes["seek_s"])
         elif not self.requests.paused:
+            if self.time_s >= self.recording.duration_s:  # Play at the end starts over
+                self.seek(0.0)
             self.seek(self.time_s + (now - self._wall) * self.speed)
             if self.time_s >= self.recording.duration_s:
                 self.requests.paused = True  # hold the last frame

@@ -99,9 +99,11 @@ def run_with_viewer(args: argparse.Namespace, cfg, episode_cfg: EpisodeConfig) -
     """The episode live in the browser view; the view stays open after it ends, until Ctrl+C."""
     from cell.viewer.live import LiveSession
 
-    def finished(summary) -> None:
+    def finished(summary, ended_by: str) -> None:
         print_results(args, summary)
-        print("the episode has ended; the view stays open (Reset runs another): Ctrl+C quits", flush=True)
+        print({"finished": "the episode has ended; the view stays open (Reset runs another): Ctrl+C quits",
+               "reset": "(the episode was ended early by a reset in the view)",
+               "quit": "(stopped before the episode finished)"}[ended_by], flush=True)
 
     session = LiveSession(cfg, episode_cfg, port=args.port, out_dir=Path(args.out), save_states=args.save_states,
                           record_path=args.record, on_finished=finished)

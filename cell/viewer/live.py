@@ -43,7 +43,7 @@ class LiveSession:
     def __init__(self, cell_config: CellConfig, episode_config: EpisodeConfig, *, port: int = DEFAULT_PORT,
                  out_dir: Path | None = None, save_states: Path | None = None, record_path: str | None = None,
                  pacing: str = PACING[0], paused: bool = False,
-                 on_finished: Callable[[EpisodeSummary], None] | None = None):
+                 on_finished: Callable[[EpisodeSummary, str], None] | None = None):
         if pacing not in PACING:
             raise CellError(f"unknown pacing {pacing!r}; choose one of {', '.join(PACING)}")
         self.cell_config = cell_config
@@ -52,6 +52,7 @@ class LiveSession:
         self.save_states = Path(save_states) if save_states is not None else None
         self.record_path = record_path
         self.on_finished = on_finished
+        """Called with the command-line episode's summary and how it ended: "finished", "reset" or "quit"."""
         self.requests = Requests(paused=paused, pacing=pacing)
         self.belt_speed_mps = cell_config.conveyor.speed_mps
         self.spawn_rate_per_s = cell_config.spawner.arrival_rate_per_s
@@ -102,7 +103,7 @@ class LiveSession:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             events = self.out_dir / "events.jsonl"
         episode = build_episode(cfg, ep_cfg, events_path=events)
-        self._drop_episode()
+        self._drop_episode("reset")
         self.episode = episode
         self.episode_view = EpisodeView(episode)
         self.finished = False
@@ -130,7 +131,7 @@ class LiveSession:
             episode.on_step = lambda data: [h(data) for h in hooks]
         self.view.set_geometry(self.episode_view.geometry)
 
-    def _end_first_episode(self) -> None:
+    def _end_first_episode(self, ended_by: str) -> None:
         """Write the command-line episode's results (once)."""
         if not self._first_open:
             return
@@ -143,12 +144,12 @@ class LiveSession:
             (self.out_dir / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
         self.summary = summary
         if self.on_finished is not None:
-            self.on_finished(summary)
+            self.on_finished(summary, ended_by)
 
-    def _drop_episode(self) -> None:
+    def _drop_episode(self, ended_by: str) -> None:
         if self.episode is None:
             return
-        self._end_first_episode()
+        self._end_first_episode(ended_by)
         self.episode_view.close()
         self.episode.cell.close()
         self.episode = self.episode_view = None
@@ -222,7 +223,7 @@ class LiveSession:
     def _finish(self) -> None:
         self.finished = True
         first = self._first_open
-        self._end_first_episode()
+        self._end_first_episode("finished")
         self.controls.show_message("Episode finished. *Reset* starts another one; Ctrl+C quits."
                                    if first else "Episode finished.")
 
@@ -272,5 +273,5 @@ class LiveSession:
         if self._closed:
             return
         self._closed = True
-        self._drop_episode()
+        self._drop_episode("quit")
         self.view.close()

@@ -140,7 +140,7 @@ def grasp_polygons(overlay: GraspOverlay, intrinsics: CameraIntrinsics, extrinsi
     display = (intrinsics.width_px, intrinsics.height_px)
     out = []
     for g in overlay.plan.grasps:
-        is_chosen = overlay.chosen is not None and g.object_id == overlay.chosen.object_id and g.time_s == overlay.chosen.time_s
+        is_chosen = g is overlay.chosen
         if g.image_rect is not None:
             corners = _to_display(image_rect_corners(g.image_rect), source_size_px, display)
         else:

@@ -230,6 +230,13 @@ class Recording:
             return i, None
         if i not in self._image_cache:
             e = self._images[i]
-            load = (lambda rel: None if rel is None else np.asarray(Image.open(self.directory / rel).convert("RGB")))
-            self._image_cache[i] = CameraImages(float(e["time_s"]), load(e["rgb"]), load(e["depth"]), load(e["quality"]))
+
+            def load(rel):
+                return None if rel is None else np.asarray(Image.open(self.directory / rel).convert("RGB"))
+
+            try:
+                self._image_cache[i] = CameraImages(float(e["time_s"]), load(e["rgb"]), load(e["depth"]),
+                                                    load(e["quality"]))
+            except OSError:  # a lost or damaged image file: show none rather than stop the replay
+                self._image_cache[i] = None
         return i, self._image_cache[i]

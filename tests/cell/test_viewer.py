@@ -102,6 +102,8 @@ def test_a_recording_replays_in_the_view_with_scrubbing_and_pause(watched):
         session.requests.set("seek_s", 1e6)
         session.tick()
         assert session.time_s == pytest.approx(session.recording.duration_s)
+        session.tick()  # playing on at the end starts over
+        assert session.time_s < 1.0
     finally:
         session.view.close()
 
