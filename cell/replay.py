@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         session = ReplaySession(recording, port=args.port, speed=args.speed)
     meta = recording.meta
     print(f"replaying {args.directory}: {meta['planner']} planner, seed {meta['seed']}, {recording.duration_s:.1f} s "
-          f"in {len(recording)} frames{'' if meta.get('complete') else ' (the episode did not finish)'}")
+          f"in {len(recording)} frames ({meta.get('status', 'finished')})")
     print(f"open {session.view.url} in a browser; Ctrl+C quits", flush=True)
     try:
         session.run()

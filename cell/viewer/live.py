@@ -119,13 +119,14 @@ class LiveSession:
 
                 video = VideoRecorder(episode.cell.model, self.record_path)
                 self._hooks.append(video.maybe_capture)
-                self._closers.append(video.close)
+                self._closers.append(lambda ended_by: video.close())
             if self.save_states is not None:
                 from cell.viewer.recording import StateRecorder
 
                 states = StateRecorder(self.save_states, self.episode_view)
                 self._hooks.append(lambda data: states.record(status="running"))
-                self._closers.append(states.close)
+                self._closers.append(lambda ended_by: states.close(
+                    status="finished" if ended_by == "finished" else f"stopped ({ended_by})"))
         hooks = self._hooks
         if hooks:
             episode.on_step = lambda data: [h(data) for h in hooks]
@@ -138,7 +139,7 @@ class LiveSession:
         self._first_open = False
         summary = self.episode.close()
         for close in self._closers:
-            close()
+            close(ended_by)
         self._closers, self.episode.on_step = [], None
         if self.out_dir is not None:
             (self.out_dir / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2))

@@ -2,7 +2,8 @@
 
 A recording directory holds:
 
-    meta.json        format, seed, planner, rate, frames, duration, whether the episode finished
+    meta.json        format, seed, planner, rate, frames, duration, whether the files are complete and how
+                     the episode ended ("finished", "stopped (reset)", "stopped (quit)")
     geometry.*, objects/NNN.glb   what the view draws (`SceneGeometry.save`)
     poses.npz        per frame, every `1 / rate_hz` simulated seconds: time_s (N,), prim_position_m
                      (N, P, 3), prim_wxyz (N, P, 4), slot_position_m (N, S, 3), slot_wxyz (N, S, 4),
@@ -113,11 +114,12 @@ class StateRecorder:
             entry[name] = rel
         self._images.write(json.dumps(entry) + "\n")
 
-    def _write_meta(self, *, complete: bool) -> None:
+    def _write_meta(self, *, complete: bool, status: str = "running") -> None:
         ep = self.view.episode
         times = self._frames["time_s"]
         meta = {"format": FORMAT, "seed": int(ep.cell.config.seed), "planner": ep.planner.name, "rate_hz": self.rate_hz,
-                "frames": len(times), "duration_s": round(times[-1], 4) if times else 0.0, "complete": complete}
+                "frames": len(times), "duration_s": round(times[-1], 4) if times else 0.0, "complete": complete,
+                "status": status}
         (self.directory / "meta.json").write_text(json.dumps(meta, indent=2))
 
     def close(self, *, status: str = "finished") -> None:
@@ -129,7 +131,7 @@ class StateRecorder:
             f.close()
         arrays = {k: np.asarray(v) for k, v in self._frames.items()}
         np.savez_compressed(self.directory / "poses.npz", **arrays)
-        self._write_meta(complete=True)
+        self._write_meta(complete=True, status=status)
         self.closed = True
 
 
