@@ -53,6 +53,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--steps", type=int, default=3000, help="optimiser steps (default: 3000)")
     p.add_argument("--batch-size", type=int, default=8, help="images per step (default: 8, as the paper)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 1e-3)")
+    p.add_argument("--cosine-decay", action="store_true",
+                   help="decay the learning rate along a half cosine from --lr at this run's (or resumed stage's) "
+                        "first step to --lr / 100 at --steps (default: constant)")
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and augmentation")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/val/test split (default: 0)")
     p.add_argument("--val-every", type=int, default=250, help="validate and checkpoint every N steps (default: 250)")
@@ -61,6 +64,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
     p.add_argument("--sparsity", type=float, default=LossWeights().sparsity,
                    help="L1 weight on the own-half BatchNorm gammas (CE-GR-NET only; default: %(default)s)")
+    p.add_argument("--class-weight", type=float, default=LossWeights().class_,
+                   help="weight of the class term of Eq. 9 (default: %(default)s)")
+    p.add_argument("--background-weight", type=float, default=LossWeights().background_class,
+                   help="weight of background pixels inside the class cross entropy (default: %(default)s)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
@@ -123,7 +130,10 @@ def model_card(metrics: dict) -> str:
     lines = [
         f"# {metrics['model']} weights", "",
         f"Trained by this project's own command on data made by `python -m perception.make_dataset`.", "",
-        "```bash", metrics["command"], "```", "",
+        "```bash", *[st["command"] for st in metrics["stages"]], "```", "",
+        *([f"The run was continued with `--resume` (stages start at steps "
+           f"{', '.join(str(st['from_step']) for st in metrics['stages'])}); the commands above, run in order, "
+           "give the same weights.", ""] if len(metrics["stages"]) > 1 else []),
         "| field | value |", "|---|---|",
         f"| architecture | `{metrics['model']}`, {metrics['parameters']:,} parameters |",
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
@@ -179,7 +189,7 @@ def train(args: argparse.Namespace) -> dict:
     config = ModelConfig(name=args.model)
     model = fast_path.prepare_model(build_model(config), precision)
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
-    weights = LossWeights(sparsity=args.sparsity)
+    weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
     state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
     if args.resume:
@@ -195,6 +205,16 @@ def train(args: argparse.Namespace) -> dict:
 
     command = "python -m perception.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) \
         if sys.argv and sys.argv[0].endswith("train.py") else "python -m perception.train (called from Python)"
+    # Each start (the first and every --resume) is a stage: its command and loss weights, from its step on.
+    state.setdefault("stages", []).append({"from_step": state["step"], "command": command,
+                                           "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay})
+    stage_start = state["step"]
+
+    def lr_at(step: int) -> float:
+        if not args.cosine_decay or args.steps <= stage_start:
+            return args.lr
+        x = min(max((step - stage_start) / (args.steps - stage_start), 0.0), 1.0)
+        return args.lr / 100 + (args.lr - args.lr / 100) * 0.5 * (1.0 + math.cos(math.pi * x))
     sparsity = getattr(model, "sparsity_penalty", None)
     t_start = time.perf_counter() - state["wall_seconds"]
     bar = tqdm(total=args.steps, initial=state["step"], desc=f"train {args.model}", unit="step", disable=not progress)
@@ -226,9 +246,12 @@ def train(args: argparse.Namespace) -> dict:
                 raise PerceptionError(f"the loss became {float(loss)} at step {state['step']}; try a lower --lr")
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            for group in optimizer.param_groups:
+                group["lr"] = lr_at(state["step"])
             optimizer.step()
             state["step"] += 1
-            state["history"].append({"step": state["step"], "loss": float(loss.detach()), **parts_loss})
+            state["history"].append({"step": state["step"], "loss": float(loss.detach()), "lr": lr_at(state["step"] - 1),
+                                     **parts_loss})
             bar.update(1)
             bar.set_postfix(loss=f"{float(loss.detach()):.4f}", epoch=epoch)
             if state["step"] % args.val_every == 0 or state["step"] == args.steps:
@@ -253,7 +276,7 @@ def train(args: argparse.Namespace) -> dict:
     state["wall_seconds"] = time.perf_counter() - t_start
 
     metrics = {
-        "model": args.model, "command": command, "parameters": count_parameters(model),
+        "model": args.model, "command": command, "stages": state["stages"], "parameters": count_parameters(model),
         "data": str(args.data), "dataset_scenes": len(lazy), "dataset_seed": dataset_seed(Path(args.data)),
         "split_seed": args.split_seed, "split_sizes": {k: len(v) for k, v in parts.items()},
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
