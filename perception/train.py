@@ -22,6 +22,7 @@ import argparse
 import json
 import math
 import platform
+import re
 import shlex
 import shutil
 import sys
@@ -124,13 +125,27 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
     plt.close(fig)
 
 
+def stage_command(stage: dict) -> str:
+    """A stage's command; for a stage that was stopped and resumed, with --steps set to where it ended
+    (the run is the same up to that step whatever --steps said, so this command reproduces it)."""
+    end = stage.get("ended_at_step")
+    if end is None:
+        return stage["command"]
+    return re.sub(r"--steps[ =]\d+", f"--steps {end}", stage["command"])
+
+
 def model_card(metrics: dict) -> str:
     """A markdown model card from the run's metrics record."""
     best = metrics["best"] or {}
     lines = [
         f"# {metrics['model']} weights", "",
-        f"Trained by this project's own command on data made by `python -m perception.make_dataset`.", "",
-        "```bash", *[st["command"] for st in metrics["stages"]], "```", "",
+        "Trained by this project's own commands. The data:", "",
+        "```bash",
+        f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
+        f"--seed {metrics['dataset_seed']}" if metrics.get("dataset_seed") is not None
+        else f"# {metrics['data']}: not made by perception.make_dataset (no dataset card)",
+        "```", "", "The training:", "",
+        "```bash", *[stage_command(st) for st in metrics["stages"]], "```", "",
         *([f"The run was continued with `--resume` (stages start at steps "
            f"{', '.join(str(st['from_step']) for st in metrics['stages'])}); the commands above, run in order, "
            "give the same weights.", ""] if len(metrics["stages"]) > 1 else []),
@@ -206,6 +221,8 @@ def train(args: argparse.Namespace) -> dict:
     command = "python -m perception.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) \
         if sys.argv and sys.argv[0].endswith("train.py") else "python -m perception.train (called from Python)"
     # Each start (the first and every --resume) is a stage: its command and loss weights, from its step on.
+    if state.get("stages"):  # a resumed run: the previous stage ended here
+        state["stages"][-1]["ended_at_step"] = state["step"]
     state.setdefault("stages", []).append({"from_step": state["step"], "command": command,
                                            "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay})
     stage_start = state["step"]

@@ -225,3 +225,12 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     assert "grasp acc" in capsys.readouterr().out
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
     assert "no such weights file" in capsys.readouterr().err
+
+
+def test_cosine_decay_lowers_the_learning_rate_to_a_hundredth(tiny_dataset, tmp_path):
+    assert _train(tiny_dataset, tmp_path / "cos", 5, extra=("--cosine-decay",)) == 0
+    lrs = [h["lr"] for h in json.loads((tmp_path / "cos" / "history.json").read_text())]
+    assert lrs[0] == pytest.approx(1e-3) and all(a > b for a, b in zip(lrs, lrs[1:]))
+    assert lrs[-1] == pytest.approx(1e-5 + (1e-3 - 1e-5) * 0.5 * (1 + math.cos(math.pi * 4 / 5)))
+    stages = json.loads((tmp_path / "cos" / "metrics.json").read_text())["stages"]
+    assert len(stages) == 1 and stages[0]["cosine_decay"] is True
