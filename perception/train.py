@@ -184,12 +184,11 @@ def train(args: argparse.Namespace) -> dict:
         torch.set_num_threads(args.threads)
     precision = fast_path.resolve_precision(args.precision)
     out: Path = args.out
+    lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
     out.mkdir(parents=True, exist_ok=True)
     last_path = out / "last.pt"
     if last_path.exists() and not args.resume:
         raise PerceptionError(f"{out} already holds a run (last.pt); use --resume to continue it or another --out")
-
-    lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
     if len(parts["train"]) < args.batch_size:
         raise PerceptionError(f"{args.data}: only {len(parts['train'])} training images, fewer than one batch")
     progress = not args.quiet
