@@ -10,7 +10,7 @@ of Eq. 9 (`perception.losses`), training augmentation on the training part only.
 steps the model is scored on the validation part with the rectangle metric (no augmentation); the best
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
-OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt (and the card beside it).
+OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.model_card.md.
 
 The same command with the same seed gives the same weights (batch order, augmentation and
 initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count).
@@ -311,7 +311,7 @@ def train(args: argparse.Namespace) -> dict:
     if args.weights_out is not None:
         args.weights_out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(out / "best.pt", args.weights_out)
-        args.weights_out.with_suffix(".md").write_text(card)
+        args.weights_out.with_name(args.weights_out.stem + ".model_card.md").write_text(card)
     return metrics
 
 
