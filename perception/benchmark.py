@@ -53,7 +53,7 @@ def top_grasps(net: GraspNetwork, inputs: list[torch.Tensor]):
     out = []
     for x in inputs:
         raw = net.forward(x)
-        g = decode_grasps(postprocess({k: v[0] for k, v in raw.items()}), max_grasps=1)
+        g = decode_grasps(postprocess(raw, index=0), max_grasps=1)
         out.append(g[0] if g else None)
     return out
 

@@ -48,9 +48,11 @@ def _softmax(logits: np.ndarray) -> np.ndarray:
     return e / e.sum(axis=0, keepdims=True)
 
 
-def postprocess(outputs: dict[str, np.ndarray]) -> PredictedMaps:
+def postprocess(outputs: dict[str, np.ndarray], *, index: int | None = None) -> PredictedMaps:
     """Smooth and decode the raw maps of one image: "quality", "cos2", "sin2", "width" (S, S) or (1, S, S),
-    "class_logits" (K, S, S)."""
+    "class_logits" (K, S, S); with `index`, image `index` of a batch of such maps ((B, ...) each)."""
+    if index is not None:
+        outputs = {k: v[index] for k, v in outputs.items()}
     def plane(name: str) -> np.ndarray:
         a = np.asarray(outputs[name], dtype=np.float32)
         return a[0] if a.ndim == 3 else a

@@ -63,7 +63,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
             if not truths:
                 skipped += 1
                 continue
-            maps = postprocess({k: v[b] for k, v in raw.items()})
+            maps = postprocess(raw, index=b)
             best = decode_grasps(maps, max_grasps=1)
             grasp_ok, class_ok = score_image(best[0] if best else None, truths)
             grasp_flags.append(grasp_ok)
@@ -88,7 +88,7 @@ def time_inference(net: GraspNetwork, dataset: GraspDataset, *, images: int = 30
         t0 = time.perf_counter()
         raw = net.forward(x)
         t1 = time.perf_counter()
-        decode_grasps(postprocess({k: v[0] for k, v in raw.items()}), max_grasps=5)
+        decode_grasps(postprocess(raw, index=0), max_grasps=5)
         t2 = time.perf_counter()
         if i >= warmup:
             forward_ms.append((t1 - t0) * 1e3)

@@ -109,4 +109,4 @@ class GraspNetwork:
         net = prepare_network_input(rgb, depth_m, center_uv=center, crop_px=crop, out_px=self.config.input_px)
         x = torch.from_numpy(np.concatenate([net.rgb, net.depth], axis=0)[None].copy())
         raw = self.forward(x)
-        return Prediction(postprocess({k: v[0] for k, v in raw.items()}), net.transform, depth_m)
+        return Prediction(postprocess(raw, index=0), net.transform, depth_m)
