@@ -161,8 +161,8 @@ class OverheadCamera:
         finally:
             self._renderer.disable_depth_rendering()
 
-    def render_segmentation(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """(instance_id int32, category_id uint8) images."""
+    def render_geom_ids(self, data: mujoco.MjData) -> np.ndarray:
+        """(H, W) int32 image of the geom id seen at each pixel, -1 where no geom is."""
         self._renderer.enable_segmentation_rendering()
         try:
             self._update(data)
@@ -170,7 +170,11 @@ class OverheadCamera:
         finally:
             self._renderer.disable_segmentation_rendering()
         objid, objtype = seg[..., 0], seg[..., 1]
-        idx = np.where(objtype == int(mujoco.mjtObj.mjOBJ_GEOM), objid + 1, 0)
+        return np.where(objtype == int(mujoco.mjtObj.mjOBJ_GEOM), objid, -1).astype(np.int32)
+
+    def render_segmentation(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """(instance_id int32, category_id uint8) images."""
+        idx = self.render_geom_ids(data) + 1
         instance = self._geom_instance[idx]
         category = self._geom_class[idx]
         return instance, category

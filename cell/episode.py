@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import mujoco
@@ -21,7 +21,7 @@ from cell.config import CellConfig
 from cell.exceptions import ConfigError
 from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.metrics import EpisodeSummary
-from cell.planners import Planner, PlanOutput, make_planner
+from cell.planners import DEFAULT_PLANNER, Planner, PlanOutput, make_planner
 from cell.world import OBSERVE_Q_RAD, Cell, build_cell
 from cell.waste import CATEGORIES, OTHER_CATEGORY
 from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
@@ -73,7 +73,7 @@ def check_bins_reachable(cell: Cell) -> None:
 
 @dataclass
 class EpisodeConfig:
-    planner: str = "oracle"
+    planner: str = DEFAULT_PLANNER
     objects: int | None = 20
     """Stop after this many objects have entered and left the belt (None: run for `duration_s`)."""
     duration_s: float | None = None
@@ -87,6 +87,7 @@ class EpisodeConfig:
 class Attempt:
     object_id: int
     category: str
+    """The planner's class for the object (it chooses the bin)."""
     grasp: WorldGrasp
     plan: object
     bin_name: str
@@ -99,6 +100,8 @@ class Attempt:
     t_end_s: float = 0.0
     landed_at: list | None = None
     body_id: int = -1
+    true_category: str | None = None
+    """The object's real category (None when the grasp was on no object): decides if the sort was correct."""
 
 
 @dataclass
@@ -152,6 +155,7 @@ class Episode:
     # --- bookkeeping ----------------------------------------------------------------------------
     def _log(self, attempt: Attempt) -> None:
         ev = {"time_s": round(attempt.t_start_s, 4), "object_id": attempt.object_id, "category": attempt.category,
+              "true_category": attempt.true_category,
               "grasp": attempt.grasp.to_dict(), "bin": attempt.bin_name, "outcome": attempt.outcome,
               "reason": attempt.reason, "cycle_s": round(attempt.t_end_s - attempt.t_start_s, 4)}
         if attempt.landed_at is not None:
@@ -174,6 +178,26 @@ class Episode:
                     self.state.targets_seen.add(s.instance_id)
 
     # --- planning -------------------------------------------------------------------------------
+    def _identify(self, grasps: list[WorldGrasp]) -> list[WorldGrasp]:
+        """The referee: which object each grasp of a planner that does not know identities is on (the
+        instance under its image centre at planning time), so that outcomes are counted per object."""
+        if all(g.object_id >= 0 for g in grasps):
+            return grasps
+        instance, _ = self.cell.camera.render_segmentation(self.cell.data)
+        h, w = instance.shape
+        out = []
+        for g in grasps:
+            if g.object_id < 0:
+                uv = g.image_rect[:2] if g.image_rect is not None else g.info.get("image_uv_px")
+                if uv is not None:
+                    u, v = (int(np.clip(round(float(c)), 0, n - 1)) for c, n in zip(uv, (w, h)))
+                    window = instance[max(v - 3, 0):v + 4, max(u - 3, 0):u + 4]
+                    ids = window[window >= 0]
+                    oid = int(instance[v, u]) if instance[v, u] >= 0 else (int(np.bincount(ids).argmax()) if ids.size else -1)
+                    g = replace(g, object_id=oid)
+            out.append(g)
+        return out
+
     def _try_start_pick(self) -> None:
         cell = self.cell
         out = self.planner.plan(cell, targets=self.targets)
@@ -181,8 +205,8 @@ class Episode:
         self.state.planner_ms.append(sum(out.timing_ms.values()))
         for k, v in out.timing_ms.items():
             self.state.timing.setdefault(k, []).append(v)
-        for g in out.grasps:
-            if g.object_id in self.state.done_ids:
+        for g in self._identify(out.grasps):
+            if g.object_id >= 0 and g.object_id in self.state.done_ids:
                 continue
             if "no_grasp" in g.info or g.category not in self.targets:
                 self.state.last_skip[g.object_id] = "no_grasp"
@@ -194,13 +218,15 @@ class Episode:
                 self.state.last_skip[g.object_id] = "unreachable"
                 continue
             self.executor.start(plan)
-            slot = cell.pool.slot_of_instance(g.object_id)
+            slot = cell.pool.slot_of_instance(g.object_id) if g.object_id >= 0 else None
             self.attempt = Attempt(g.object_id, g.category, g, plan, bin_name, cell.time_s,
-                                   body_id=slot.body_id if slot is not None else -1)
-            self.state.done_ids.add(g.object_id)
+                                   body_id=slot.body_id if slot is not None else -1,
+                                   true_category=slot.category if slot is not None else None)
+            if g.object_id >= 0:
+                self.state.done_ids.add(g.object_id)
             self.summary.attempts += 1
             return
-        self._next_plan_s = cell.time_s + REPLAN_PERIOD_S
+        self._next_plan_s = cell.time_s + getattr(self.planner, "replan_period_s", REPLAN_PERIOD_S)
 
     def _clear_hooked_objects(self) -> None:
         """Between picks nothing should touch the hand. An object hooked on a finger (a tub or a tape
@@ -259,7 +285,7 @@ class Episode:
             if t < a.t_end_s + BIN_CHECK_AFTER_RELEASE_S:
                 continue
             self.pending.remove(a)
-            slot = cell.pool.slot_of_instance(a.object_id)
+            slot = cell.pool.slot_of_instance(a.object_id) if a.object_id >= 0 else None
             landed = None
             if slot is not None:
                 pos, _ = cell.pool.pose(cell.data, slot)
@@ -270,7 +296,7 @@ class Episode:
                 self._fail(a, "dropped")
             else:
                 self.summary.placed += 1
-                correct = cell.config.bins.bin_for_category(a.category) == landed
+                correct = a.true_category is not None and cell.config.bins.bin_for_category(a.true_category) == landed
                 if correct:
                     self.summary.sorted_correct += 1
                     a.outcome, a.reason = "sorted", None

@@ -22,7 +22,7 @@ from cell.api import run_episode
 from cell.cli import add_cell_arguments, config_from_args, user_errors
 from cell.episode import EpisodeConfig
 from cell.exceptions import ConfigError
-from cell.planners import COMING_PLANNERS, PLANNERS
+from cell.planners import DEFAULT_PLANNER, PLANNER_NAMES
 from cell.waste import CATEGORIES
 
 
@@ -45,8 +45,8 @@ def parse_targets(text: str | None) -> tuple[str, ...] | None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cell.run_episode", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--planner", default="oracle", metavar="NAME",
-                        help=f"grasp planner: {', '.join([*PLANNERS, *COMING_PLANNERS])} (default %(default)s)")
+    parser.add_argument("--planner", default=DEFAULT_PLANNER, metavar="NAME",
+                        help=f"grasp planner: {', '.join(PLANNER_NAMES)} (default %(default)s)")
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--objects", type=int, default=None, metavar="N",
                        help="run until N objects have come down the belt (default 20)")

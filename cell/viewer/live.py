@@ -26,7 +26,7 @@ from cell.config import MAX_BELT_SPEED_MPS, CellConfig
 from cell.episode import Episode, EpisodeConfig
 from cell.exceptions import CellError
 from cell.metrics import EpisodeSummary
-from cell.planners import COMING_PLANNERS, PLANNERS, make_planner
+from cell.planners import PLANNER_NAMES, make_planner
 from cell.viewer.controls import PACING, STEP_S, LiveControls, Requests
 from cell.viewer.episode_view import EpisodeView
 from cell.viewer.server import DEFAULT_PORT, CellView
@@ -76,7 +76,7 @@ class LiveSession:
         try:
             self._start_episode(seed=cell_config.seed, planner=episode_config.planner, first=True)
             self.controls = LiveControls(
-                self.view.server.gui, self.requests, planners=(*PLANNERS, *COMING_PLANNERS),
+                self.view.server.gui, self.requests, planners=PLANNER_NAMES,
                 planner=episode_config.planner, seed=cell_config.seed, belt_speed_mps=self.belt_speed_mps,
                 spawn_rate_per_s=self.spawn_rate_per_s, max_belt_speed_mps=MAX_BELT_SPEED_MPS)
             self.view.add_panels(image_size_px=self._image_size())

@@ -1,0 +1,261 @@
+"""Perception planners: the cell sorts from its own camera images (detector + grasp network, Algorithm 2).
+
+One planning call:
+1. render: an RGB-D frame of the overhead camera (with the configured depth noise), stamped with the
+   simulated time; the grasps it gives are where the objects were at that time, and the pick intercepts
+   them further down the belt (`WorldGrasp.time_s` and the belt velocity);
+2. arm mask: when a bounding sphere of the arm reaches into the image, the arm's own pixels are rendered
+   from its geoms, their depth is dropped, and detections and grasps on them are discarded;
+3. detect: the detector's boxes and classes (the primary class);
+4. grasp net: one square crop of the image's height, about the most downstream target detection (objects
+   further upstream come into the crop as the belt moves them), through the training preprocessing;
+5. decode: Algorithm 2 (grasps inside each box, above tau, NMS, top-k), then to the world
+   (`perception.world_grasp`): the TCP goes half the object's height below its top (at most
+   `MAX_GRASP_DEPTH_BELOW_TOP_M`), never so low that the pads touch the belt.
+
+A target detection that lies wholly in the crop but has no grasp above tau comes back as a grasp marked
+`no_grasp`, so that the episode can say why the object was not picked. The planner does not know object
+identities: `object_id` is -1 and the episode's referee finds which object a grasp was on.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from cell.arm_view import arm_in_view, arm_mask
+from cell.camera import BACKGROUND_INSTANCE, Observation, camera_extrinsics
+from cell.exceptions import ConfigError
+from cell.grasp import OPENING_MARGIN_M, WorldGrasp, gripper_opening_m
+from cell.planners.base import Detection as ViewDetection
+from cell.planners.base import PlanOutput
+from cell.planners.oracle import MAX_GRASP_DEPTH_BELOW_TOP_M, PAD_CLEARANCE_ABOVE_BELT_M
+from cell.waste import CATEGORIES
+from robots import MAX_OPENING_M
+
+if TYPE_CHECKING:
+    from cell.world import Cell
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "perception" / "weights"
+GRASP_WEIGHTS = {"cegrnet": WEIGHTS_DIR / "cegrnet.pt", "grconvnet": WEIGHTS_DIR / "grconvnet.pt"}
+DETECTOR_WEIGHTS = WEIGHTS_DIR / "detector.pt"
+TOP_K = 3
+"""Grasps kept per detection (Algorithm 2)."""
+TAU = 0.1
+"""Quality threshold of Algorithm 2 in the cell: the depth fit below rejects the grasps that would fail."""
+MAX_ARM_FRACTION_OF_BOX = 0.05
+"""A detection whose box is more than this fraction arm pixels is discarded (the arm hides or is the object)."""
+MIN_HEIGHT_ABOVE_BELT_M = 0.005
+"""A grasp whose 'top' is lower than this above the belt is on the belt, not on an object."""
+TOP_BELOW_GRASP_MIN_M = 0.005
+"""The TCP stays at least this far below the object's top."""
+
+
+def _tcp_height_m(top_z_m: float, belt_top_z_m: float) -> float:
+    height = top_z_m - belt_top_z_m
+    z = top_z_m - min(0.5 * height, MAX_GRASP_DEPTH_BELOW_TOP_M)
+    z = min(z, top_z_m - TOP_BELOW_GRASP_MIN_M)
+    return max(z, belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
+
+
+class NetworkPlanner:
+    """Detector + grasp network (CE-GR-NET or GR-ConvNet) combined by Algorithm 2."""
+
+    replan_period_s = 0.25
+    """Simulated seconds between planning calls while the arm waits (a call costs tens of ms of wall time)."""
+
+    def __init__(self, name: str, *, grasp_weights: Path | str, detector_weights: Path | str = DETECTOR_WEIGHTS,
+                 precision: str = "auto", top_k: int = TOP_K, tau: float = TAU, detector=None):
+        from perception.grasp_network import GraspNetwork
+
+        self.name = name
+        for what, path in (("grasp network", grasp_weights), ("detector", detector_weights)):
+            if detector is not None and what == "detector":
+                continue
+            if not Path(path).is_file():
+                raise ConfigError(f"planner {name!r}: {what} weights {path} not found; train them with "
+                                  f"{'python -m perception.train' if what == 'grasp network' else 'python -m perception.train_detector'}"
+                                  f" (see the README)")
+        self.net = GraspNetwork.load(grasp_weights, precision=precision)
+        if detector is None:
+            from perception.detection.detector import Detector
+
+            detector = Detector.load(detector_weights, precision=precision)
+        self.detector = detector
+        self.top_k = top_k
+        self.tau = tau
+
+    # --- stages ---------------------------------------------------------------------------------
+    def _render(self, cell: "Cell") -> Observation:
+        m, d = cell.model, cell.data
+        mujoco.mj_forward(m, d)
+        cam = cell.camera
+        rgb = cam.render_rgb(d)
+        depth = cam.apply_depth_noise(cam.render_depth(d))
+        empty_instance = np.full(depth.shape, BACKGROUND_INSTANCE, np.int32)
+        return Observation(cell.time_s, rgb, depth, empty_instance, np.zeros(depth.shape, np.uint8),
+                           cam.intrinsics, camera_extrinsics(m, d))
+
+    def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
+        from perception.algorithm2 import grasps_in_detections
+        from perception.camera_geometry import deproject_pixels
+        from perception.grasp_decoding import postprocess
+        from perception.grasp_network import median_depth_m
+        from perception.network_input import prepare_network_input
+        from perception.world_grasp import grasp_in_world
+
+        timing: dict[str, float] = {}
+        t = time.perf_counter()
+
+        def lap(stage: str) -> None:
+            nonlocal t
+            now = time.perf_counter()
+            timing[stage] = timing.get(stage, 0.0) + (now - t) * 1e3
+            t = now
+
+        obs = self._render(cell)
+        lap("render")
+        arm = None
+        if arm_in_view(cell):
+            arm = arm_mask(cell)
+            obs.depth_m[arm] = 0.0
+        lap("arm_mask")
+        detections = self.detector.detect(obs.rgb)
+        lap("detect")
+        if arm is not None:
+            detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]
+        view_dets = [ViewDetection(tuple(float(b) for b in det.box_xyxy_px), CATEGORIES[det.category - 1],
+                                   float(det.score)) for det in detections]
+        wanted = [det for det in detections if CATEGORIES[det.category - 1] in targets]
+        out = PlanOutput([], timing, observation=obs, detections=view_dets)
+        if not wanted:
+            return out
+
+        h, w = obs.depth_m.shape
+        crop_px = min(h, w)
+        lead = max(wanted, key=lambda det: det.box_xyxy_px[0] + det.box_xyxy_px[2])
+        cu = float(np.clip(0.5 * (lead.box_xyxy_px[0] + lead.box_xyxy_px[2]), (crop_px - 1) / 2, w - 1 - (crop_px - 1) / 2))
+        cv = (h - 1) / 2.0
+        net_in = prepare_network_input(obs.rgb, obs.depth_m, center_uv=(cu, cv), crop_px=crop_px,
+                                       out_px=self.net.config.input_px)
+        import torch
+
+        x = torch.from_numpy(np.concatenate([net_in.rgb, net_in.depth], axis=0)[None].copy())
+        raw = self.net.forward(x)
+        lap("grasp_net")
+
+        maps = postprocess(raw, index=0)
+        half = (crop_px - 1) / 2.0
+        crop_box = (cu - half, cv - half, cu + half, cv + half)
+        out.quality_map, out.quality_map_box_px = maps.quality, crop_box
+        object_grasps = grasps_in_detections(maps, net_in.transform, wanted, top_k=self.top_k, tau=self.tau)
+        belt_z = cell.layout.top_z_m
+        max_width = MAX_OPENING_M - OPENING_MARGIN_M
+        grasps_of: dict[int, list[WorldGrasp]] = {}
+        for og in object_grasps:
+            rect = og.rectangle
+            if arm is not None and arm[int(np.clip(round(rect.v_px), 0, h - 1)), int(np.clip(round(rect.u_px), 0, w - 1))]:
+                continue
+            gw = grasp_in_world(rect, obs.depth_m, obs.intrinsics, obs.extrinsics, max_width_m=max_width)
+            if gw is None or gw.top_point_m[2] - belt_z < MIN_HEIGHT_ABOVE_BELT_M:
+                continue
+            fit = fit_to_depth(gw, obs, belt_z_m=belt_z, max_width_m=max_width)
+            if fit is None:
+                continue
+            position, width_m, top_z = fit
+            category = CATEGORIES[rect.category - 1]
+            grasps_of.setdefault(og.detection_index, []).append(WorldGrasp(
+                position, gw.yaw_rad, width_m, rect.quality, category, obs.time_s,
+                image_rect=(rect.u_px, rect.v_px, rect.theta_rad, rect.width_px, rect.jaw_px),
+                info={"top_z_m": top_z, "pixel_category": CATEGORIES[og.pixel_category - 1]
+                      if og.pixel_category > 0 else "background", "detection_score": float(wanted[og.detection_index].score)}))
+        for index, det in enumerate(wanted):
+            if index in grasps_of:
+                continue
+            x0, y0, x1, y1 = det.box_xyxy_px
+            if x0 >= crop_box[0] and x1 <= crop_box[2]:  # seen whole by the network, and no grasp above tau
+                centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+                z = median_depth_m(obs.depth_m, *centre, half_px=5)
+                if z is None:
+                    continue
+                p = deproject_pixels(centre[None], np.array([z]), obs.intrinsics, obs.extrinsics)[0]
+                grasps_of[index] = [WorldGrasp(p, 0.0, float("inf"), 0.0, CATEGORIES[det.category - 1], obs.time_s,
+                                               info={"no_grasp": "no grasp above tau in the box that fits the depth",
+                                                     "image_uv_px": centre.tolist()})]
+        # Most downstream object first (it leaves the pick zone soonest), each object's grasps best first.
+        order = sorted(grasps_of, key=lambda i: -(wanted[i].box_xyxy_px[0] + wanted[i].box_xyxy_px[2]))
+        for i in order:
+            out.grasps.extend(sorted(grasps_of[i], key=lambda g: -g.quality))
+        lap("decode")
+        return out
+
+
+PROFILE_HALF_LENGTH_M = 0.09
+PROFILE_STEP_M = 0.002
+PROFILE_ACROSS_M = np.array([-0.008, 0.0, 0.008])
+"""Lines of the depth profile across the jaw (the pads are 20 mm wide)."""
+FINGER_DEPTH_M = 0.020
+"""Extent of a finger and its pad along the closing direction, beyond the opening."""
+FINGER_ACROSS_M = np.array([-0.012, -0.006, 0.0, 0.006, 0.012])
+FINGER_CLEARANCE_M = 0.012
+"""What the fingers land on must lie this far below the TCP (the pads reach 10 mm below it)."""
+
+
+def fit_to_depth(gw, obs: Observation, *, belt_z_m: float, max_width_m: float) -> tuple[np.ndarray, float, float] | None:
+    """The grasp fitted to the depth profile along its closing axis: (TCP position m, object width m, top z m).
+
+    The object's extent along the closing axis is measured in the depth image (the network's width map
+    is the least reliable of its outputs); the grasp is centred on it. None when no object is under the
+    centre, the object is wider than the gripper there, or a finger would land on something.
+    """
+    from perception.world_grasp import height_profile_m, object_extent_m
+
+    rect = gw.rectangle
+    scale = gw.depth_m / obs.intrinsics.fx_px
+    axis_uv, across_uv = rect.opening_axis_uv, rect.jaw_axis_uv
+    offsets = np.arange(-PROFILE_HALF_LENGTH_M, PROFILE_HALF_LENGTH_M + 1e-9, PROFILE_STEP_M)
+    args = (obs.depth_m, obs.intrinsics, obs.extrinsics)
+    profile = height_profile_m(np.array(rect.center_uv_px), axis_uv, offsets, *args, pixel_scale_m=scale,
+                               across_uv=across_uv, across_m=PROFILE_ACROSS_M)
+    extent = object_extent_m(profile, offsets, support_z_m=belt_z_m)
+    if extent is None:
+        return None
+    lo, hi = extent
+    width = hi - lo
+    if width > max_width_m:
+        return None
+    inside = (offsets >= lo) & (offsets <= hi)
+    top_z = float(max(gw.top_point_m[2], np.nanpercentile(profile[inside], 90)))
+    z_tcp = _tcp_height_m(top_z, belt_z_m)
+    half_open = 0.5 * gripper_opening_m(width)
+    mid = 0.5 * (lo + hi)
+    for side in (-1.0, 1.0):
+        finger = mid + side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
+        z = height_profile_m(np.array(rect.center_uv_px), axis_uv, finger, *args, pixel_scale_m=scale,
+                             across_uv=across_uv, across_m=FINGER_ACROSS_M)
+        if np.nanmax(np.append(z, -np.inf)) > z_tcp - FINGER_CLEARANCE_M:
+            return None
+    R = obs.extrinsics.T_world_cam[:3, :3]
+    axis_world = R @ np.array([axis_uv[0], axis_uv[1], 0.0])
+    axis_world[2] = 0.0
+    axis_world /= np.linalg.norm(axis_world)
+    p = np.asarray(gw.top_point_m, float) + mid * axis_world
+    return np.array([p[0], p[1], z_tcp]), float(width), top_z
+
+
+def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
+    h, w = arm.shape
+    x0, y0, x1, y1 = (int(round(float(b))) for b in box_xyxy_px)
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w - 1), min(y1, h - 1)
+    if x1 < x0 or y1 < y0:
+        return 0.0
+    return float(arm[y0:y1 + 1, x0:x1 + 1].mean())
+
+
+def make_network_planner(name: str) -> NetworkPlanner:
+    """The `cegrnet` or `grconvnet` planner with the shipped weights."""
+    return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS[name])

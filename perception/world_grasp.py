@@ -1,0 +1,135 @@
+"""Image grasps to top-down grasps in the world (paper Eq. 3), from depth, K and T_world_cam.
+
+A grasp rectangle (camera pixels) becomes:
+- `top_point_m`: the point of the object's top surface under the rectangle's centre, in the world. Its
+  depth is a robust statistic of the valid depths over the middle of the rectangle (the jaw's extent
+  across, the central `TOP_SPAN_FRACTION` of the opening along): the `TOP_PERCENTILE`-th percentile,
+  so the rim of a cup counts as its top even though the centre pixel sees the cup's floor;
+- `yaw_rad`: the TCP yaw of a top-down grasp whose fingers close along the rectangle's opening axis,
+  in the convention of the cell (fingers close along (sin yaw, -cos yaw, 0) in the world);
+- `width_m`: the object's width across the closing direction: the opening at the top's depth, less the
+  labelling margin, clamped to [0, `max_width_m`].
+
+Pure numpy: the camera may be a simulated or a real one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from perception.camera_geometry import CameraExtrinsics, CameraIntrinsics, deproject_pixels
+from perception.grasp_rectangle import GraspRectangle
+
+TOP_PERCENTILE = 10.0
+"""Percentile of the depths under a rectangle that counts as the object's top (low = nearest the camera)."""
+TOP_SPAN_FRACTION = 0.6
+"""Part of the opening, about the centre, whose depths are read (the ends of a rectangle lie beside the object)."""
+OPENING_MARGIN_M = 0.010
+"""Opening of a labelled rectangle beyond the object's width (the dataset's labelling margin)."""
+SAMPLES_PER_AXIS = 9
+
+
+@dataclass(frozen=True)
+class GraspInWorld:
+    """A top-down grasp read from an image: metres and radians in the world frame."""
+
+    top_point_m: np.ndarray
+    yaw_rad: float
+    width_m: float
+    depth_m: float
+    """Camera z-depth of the top (m)."""
+    rectangle: GraspRectangle
+
+
+def top_depth_m(rect: GraspRectangle, depth_m: np.ndarray) -> float | None:
+    """Robust depth (m) of the object's top under `rect`; None when no valid depth lies there."""
+    h, w = depth_m.shape
+    a = np.linspace(-0.5, 0.5, SAMPLES_PER_AXIS) * TOP_SPAN_FRACTION * rect.width_px
+    j = np.linspace(-0.5, 0.5, SAMPLES_PER_AXIS) * rect.jaw_px
+    aa, jj = np.meshgrid(a, j)
+    uv = (np.asarray(rect.center_uv_px)[None, :] + aa.reshape(-1, 1) * rect.opening_axis_uv[None, :]
+          + jj.reshape(-1, 1) * rect.jaw_axis_uv[None, :])
+    ui = np.rint(uv[:, 0]).astype(int)
+    vi = np.rint(uv[:, 1]).astype(int)
+    inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    d = depth_m[vi[inside], ui[inside]]
+    d = d[np.isfinite(d) & (d > 0)]
+    if d.size == 0:
+        return None
+    return float(np.percentile(d, TOP_PERCENTILE))
+
+
+def yaw_from_image_angle(theta_rad: float, extrinsics: CameraExtrinsics) -> float:
+    """TCP yaw (rad, wrapped to [-pi/2, pi/2)) that closes the fingers along an image opening axis theta."""
+    d_cam = np.array([math.cos(theta_rad), -math.sin(theta_rad), 0.0])  # (u, v) axis in the optical frame
+    d = extrinsics.T_world_cam[:3, :3] @ d_cam
+    yaw = math.atan2(d[0], -d[1])  # (sin yaw, -cos yaw) = d
+    return (yaw + math.pi / 2) % math.pi - math.pi / 2
+
+
+def grasp_in_world(rect: GraspRectangle, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+                   extrinsics: CameraExtrinsics, *, max_width_m: float) -> GraspInWorld | None:
+    """The world grasp of an image rectangle (camera pixels); None when its depth is missing."""
+    z = top_depth_m(rect, np.asarray(depth_m))
+    if z is None:
+        return None
+    top = deproject_pixels(np.array([rect.center_uv_px]), np.array([z]), intrinsics, extrinsics)[0]
+    width = rect.width_px * z / intrinsics.fx_px - OPENING_MARGIN_M
+    return GraspInWorld(top, yaw_from_image_angle(rect.theta_rad, extrinsics),
+                        float(np.clip(width, 0.0, max_width_m)), z, rect)
+
+
+MIN_OBJECT_HEIGHT_M = 0.005
+"""A surface point this far above the support plane belongs to an object."""
+MAX_GAP_M = 0.006
+"""Missing or low depth this long inside an object's profile does not end it (noise, holes)."""
+
+
+def height_profile_m(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray, depth_m: np.ndarray,
+                     intrinsics: CameraIntrinsics, extrinsics: CameraExtrinsics, *, pixel_scale_m: float,
+                     across_uv: np.ndarray | None = None, across_m: np.ndarray | None = None) -> np.ndarray:
+    """World z (m) of the surface at `offsets_m` along `axis_uv` from a pixel (the highest over the
+    `across_m` offsets along `across_uv`, when given); NaN where no depth is there. `pixel_scale_m`: metres
+    per pixel at the depth of interest."""
+    across = np.zeros(1) if across_m is None else np.asarray(across_m, float)
+    across_uv = np.zeros(2) if across_uv is None else np.asarray(across_uv, float)
+    h, w = depth_m.shape
+    uv = (np.asarray(center_uv_px, float)[None, None, :] + (offsets_m[:, None, None] * axis_uv[None, None, :]
+          + across[None, :, None] * across_uv[None, None, :]) / pixel_scale_m)
+    ui, vi = np.rint(uv[..., 0]).astype(int), np.rint(uv[..., 1]).astype(int)
+    inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    d = np.where(inside, depth_m[vi.clip(0, h - 1), ui.clip(0, w - 1)], 0.0)
+    valid = np.isfinite(d) & (d > 0)
+    pts = deproject_pixels(uv.reshape(-1, 2), np.where(valid, d, 1.0).reshape(-1), intrinsics, extrinsics)
+    z = np.where(valid, pts[:, 2].reshape(valid.shape), np.nan)
+    with np.errstate(all="ignore"):
+        out = np.nanmax(np.where(np.isnan(z), -np.inf, z), axis=1)
+    return np.where(np.isfinite(out), out, np.nan)
+
+
+def object_extent_m(profile_z_m: np.ndarray, offsets_m: np.ndarray, *, support_z_m: float) -> tuple[float, float] | None:
+    """(start, end) offsets (m) of the object run that contains offset 0 in a height profile, or None."""
+    is_obj = np.nan_to_num(profile_z_m, nan=-np.inf) > support_z_m + MIN_OBJECT_HEIGHT_M
+    step = float(offsets_m[1] - offsets_m[0])
+    c = int(np.argmin(np.abs(offsets_m)))
+    near = np.flatnonzero(is_obj[max(c - 3, 0):c + 4])
+    if near.size == 0:
+        return None
+    c = max(c - 3, 0) + int(near[np.argmin(np.abs(near + max(c - 3, 0) - c))])
+    max_gap = int(round(MAX_GAP_M / step))
+    ends = []
+    for direction in (-1, 1):
+        i, last, gap = c, c, 0
+        while 0 <= i + direction < len(is_obj):
+            i += direction
+            if is_obj[i]:
+                last, gap = i, 0
+            else:
+                gap += 1
+                if gap > max_gap:
+                    break
+        ends.append(last)
+    return float(offsets_m[ends[0]] - step / 2), float(offsets_m[ends[1]] + step / 2)
