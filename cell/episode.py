@@ -133,6 +133,8 @@ class Episode:
                               f"valid: {', '.join(CATEGORIES)}")
         self.executor = PickExecutor(cell.model, cell.data, cell.robot, T_world_base=cell.T_world_base)
         check_bins_reachable(cell)
+        if hasattr(planner, "calibrate"):
+            planner.calibrate(cell)  # a camera planner records the empty belt before the first object comes
         self.summary = EpisodeSummary(planner=planner.name, seed=cell.config.seed, targets=list(self.targets),
                                       conveyor_speed_mps=cell.belt_speed_mps)
         self.state = EpisodeState()

@@ -82,43 +82,71 @@ def grasp_in_world(rect: GraspRectangle, depth_m: np.ndarray, intrinsics: Camera
                         float(np.clip(width, 0.0, max_width_m)), z, rect)
 
 
+
 MIN_OBJECT_HEIGHT_M = 0.005
-"""A surface point this far above the support plane belongs to an object."""
+"""A surface point this far above the background (the empty support's depth) belongs to an object."""
 MAX_GAP_M = 0.006
-"""Missing or low depth this long inside an object's profile does not end it (noise, holes)."""
+"""Missing depth or background this long inside an object's profile does not end it (noise, holes)."""
+
+
+def _line_pixels(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray, pixel_scale_m: float,
+                 across_uv: np.ndarray | None, across_m: np.ndarray | None) -> np.ndarray:
+    """(N, A, 2) pixel positions at `offsets_m` along `axis_uv` (and `across_m` along `across_uv`)."""
+    across = np.zeros(1) if across_m is None else np.asarray(across_m, float)
+    across_uv = np.zeros(2) if across_uv is None else np.asarray(across_uv, float)
+    return (np.asarray(center_uv_px, float)[None, None, :] + (np.asarray(offsets_m)[:, None, None] * axis_uv[None, None, :]
+            + across[None, :, None] * across_uv[None, None, :]) / pixel_scale_m)
+
+
+def _sample(image: np.ndarray, uv: np.ndarray, fill) -> np.ndarray:
+    h, w = image.shape
+    ui, vi = np.rint(uv[..., 0]).astype(int), np.rint(uv[..., 1]).astype(int)
+    inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    return np.where(inside, image[vi.clip(0, h - 1), ui.clip(0, w - 1)], fill)
 
 
 def height_profile_m(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray, depth_m: np.ndarray,
                      intrinsics: CameraIntrinsics, extrinsics: CameraExtrinsics, *, pixel_scale_m: float,
                      across_uv: np.ndarray | None = None, across_m: np.ndarray | None = None) -> np.ndarray:
-    """World z (m) of the surface at `offsets_m` along `axis_uv` from a pixel (the highest over the
-    `across_m` offsets along `across_uv`, when given); NaN where no depth is there. `pixel_scale_m`: metres
-    per pixel at the depth of interest."""
-    across = np.zeros(1) if across_m is None else np.asarray(across_m, float)
-    across_uv = np.zeros(2) if across_uv is None else np.asarray(across_uv, float)
-    h, w = depth_m.shape
-    uv = (np.asarray(center_uv_px, float)[None, None, :] + (offsets_m[:, None, None] * axis_uv[None, None, :]
-          + across[None, :, None] * across_uv[None, None, :]) / pixel_scale_m)
-    ui, vi = np.rint(uv[..., 0]).astype(int), np.rint(uv[..., 1]).astype(int)
-    inside = (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
-    d = np.where(inside, depth_m[vi.clip(0, h - 1), ui.clip(0, w - 1)], 0.0)
+    """World z (m) of the surface at `offsets_m` (m) along the image direction `axis_uv` from a pixel, the
+    highest over the `across_m` offsets along `across_uv` when given; NaN where no depth is there.
+    `pixel_scale_m`: metres per pixel at the depth of interest."""
+    uv = _line_pixels(center_uv_px, axis_uv, offsets_m, pixel_scale_m, across_uv, across_m)
+    d = _sample(depth_m, uv, 0.0)
     valid = np.isfinite(d) & (d > 0)
     pts = deproject_pixels(uv.reshape(-1, 2), np.where(valid, d, 1.0).reshape(-1), intrinsics, extrinsics)
-    z = np.where(valid, pts[:, 2].reshape(valid.shape), np.nan)
-    with np.errstate(all="ignore"):
-        out = np.nanmax(np.where(np.isnan(z), -np.inf, z), axis=1)
-    return np.where(np.isfinite(out), out, np.nan)
+    z = np.where(valid, pts[:, 2].reshape(valid.shape), -np.inf).max(axis=1)
+    return np.where(np.isfinite(z), z, np.nan)
 
 
-def object_extent_m(profile_z_m: np.ndarray, offsets_m: np.ndarray, *, support_z_m: float) -> tuple[float, float] | None:
-    """(start, end) offsets (m) of the object run that contains offset 0 in a height profile, or None."""
-    is_obj = np.nan_to_num(profile_z_m, nan=-np.inf) > support_z_m + MIN_OBJECT_HEIGHT_M
+def mask_profile(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray, mask: np.ndarray, *,
+                 pixel_scale_m: float, across_uv: np.ndarray | None = None,
+                 across_m: np.ndarray | None = None) -> np.ndarray:
+    """Bool (N,): whether a bool image is True at any of the `across_m` points at each offset (see
+    `height_profile_m`)."""
+    uv = _line_pixels(center_uv_px, axis_uv, offsets_m, pixel_scale_m, across_uv, across_m)
+    return _sample(np.asarray(mask, bool), uv, False).any(axis=1)
+
+
+def object_mask(depth_m: np.ndarray, background_depth_m: np.ndarray) -> np.ndarray:
+    """Bool (H, W): pixels whose surface lies at least `MIN_OBJECT_HEIGHT_M` nearer the camera than the
+    background (depth of the empty support, e.g. a belt with its rails) at that pixel."""
+    d = np.asarray(depth_m)
+    valid = np.isfinite(d) & (d > 0)
+    return valid & (np.asarray(background_depth_m) - np.where(valid, d, np.inf) >= MIN_OBJECT_HEIGHT_M)
+
+
+def object_extent_m(is_object: np.ndarray, offsets_m: np.ndarray) -> tuple[float, float] | None:
+    """(start, end) offsets (m) of the run of object samples about offset 0 (gaps up to `MAX_GAP_M`
+    bridged), or None when no object sample lies within 3 samples of it."""
+    is_obj = np.asarray(is_object, bool)
     step = float(offsets_m[1] - offsets_m[0])
-    c = int(np.argmin(np.abs(offsets_m)))
-    near = np.flatnonzero(is_obj[max(c - 3, 0):c + 4])
+    c0 = int(np.argmin(np.abs(offsets_m)))
+    lo = max(c0 - 3, 0)
+    near = np.flatnonzero(is_obj[lo:c0 + 4]) + lo
     if near.size == 0:
         return None
-    c = max(c - 3, 0) + int(near[np.argmin(np.abs(near + max(c - 3, 0) - c))])
+    c = int(near[np.argmin(np.abs(near - c0))])
     max_gap = int(round(MAX_GAP_M / step))
     ends = []
     for direction in (-1, 1):

@@ -30,10 +30,10 @@ import numpy as np
 from cell.arm_view import arm_in_view, arm_mask
 from cell.camera import BACKGROUND_INSTANCE, Observation, camera_extrinsics
 from cell.exceptions import ConfigError
-from cell.grasp import OPENING_MARGIN_M, WorldGrasp, gripper_opening_m
+from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.planners.base import Detection as ViewDetection
 from cell.planners.base import PlanOutput
-from cell.planners.oracle import MAX_GRASP_DEPTH_BELOW_TOP_M, PAD_CLEARANCE_ABOVE_BELT_M
+from cell.planners.oracle import MAX_GRASP_DEPTH_BELOW_TOP_M, PAD_CLEARANCE_ABOVE_BELT_M, WIDTH_MARGIN_M
 from cell.waste import CATEGORIES
 from robots import MAX_OPENING_M
 
@@ -49,6 +49,10 @@ TAU = 0.1
 """Quality threshold of Algorithm 2 in the cell: the depth fit below rejects the grasps that would fail."""
 MAX_ARM_FRACTION_OF_BOX = 0.05
 """A detection whose box is more than this fraction arm pixels is discarded (the arm hides or is the object)."""
+ANGLE_ADJUSTMENTS_RAD = np.deg2rad([0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0])
+"""Turns of the network's grasp angle tried, in order, when the grasp does not fit the depth profile."""
+EDGE_MARGIN_PX = 3
+"""Detections within this of the image's left or right edge (where the belt enters and leaves) are skipped."""
 MIN_HEIGHT_ABOVE_BELT_M = 0.005
 """A grasp whose 'top' is lower than this above the belt is on the belt, not on an object."""
 TOP_BELOW_GRASP_MIN_M = 0.005
@@ -88,6 +92,22 @@ class NetworkPlanner:
         self.detector = detector
         self.top_k = top_k
         self.tau = tau
+        self.background_depth_m: np.ndarray | None = None
+        self.rejections: dict[str, int] = {}
+        """Decoded grasps the depth fit turned down so far, by reason."""
+
+    # --- calibration ----------------------------------------------------------------------------
+    def calibrate(self, cell: "Cell") -> None:
+        """Record the background: the depth of the empty belt (rails, edges and all) as the camera sees it.
+        Call it with no object in view (the episode does, before the first object enters the belt)."""
+        mujoco.mj_forward(cell.model, cell.data)
+        self.background_depth_m = cell.camera.render_depth(cell.data)
+
+    def _background(self, cell: "Cell") -> np.ndarray:
+        if self.background_depth_m is None:
+            raise ConfigError(f"planner {self.name!r} has no background depth: call calibrate(cell) with the belt "
+                              f"empty before planning")
+        return self.background_depth_m
 
     # --- stages ---------------------------------------------------------------------------------
     def _render(self, cell: "Cell") -> Observation:
@@ -106,7 +126,7 @@ class NetworkPlanner:
         from perception.grasp_decoding import postprocess
         from perception.grasp_network import median_depth_m
         from perception.network_input import prepare_network_input
-        from perception.world_grasp import grasp_in_world
+        from perception.world_grasp import grasp_in_world, object_mask
 
         timing: dict[str, float] = {}
         t = time.perf_counter()
@@ -128,6 +148,10 @@ class NetworkPlanner:
         lap("detect")
         if arm is not None:
             detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]
+        width_px = obs.depth_m.shape[1]
+        # An object cut by the image's upstream or downstream edge is only partly seen: wait until it is whole.
+        detections = [det for det in detections if det.box_xyxy_px[0] > EDGE_MARGIN_PX
+                      and det.box_xyxy_px[2] < width_px - 1 - EDGE_MARGIN_PX]
         view_dets = [ViewDetection(tuple(float(b) for b in det.box_xyxy_px), CATEGORIES[det.category - 1],
                                    float(det.score)) for det in detections]
         wanted = [det for det in detections if CATEGORIES[det.category - 1] in targets]
@@ -154,19 +178,28 @@ class NetworkPlanner:
         out.quality_map, out.quality_map_box_px = maps.quality, crop_box
         object_grasps = grasps_in_detections(maps, net_in.transform, wanted, top_k=self.top_k, tau=self.tau)
         belt_z = cell.layout.top_z_m
-        max_width = MAX_OPENING_M - OPENING_MARGIN_M
+        max_width = MAX_OPENING_M - WIDTH_MARGIN_M
+        objects = object_mask(obs.depth_m, self._background(cell))
         grasps_of: dict[int, list[WorldGrasp]] = {}
         for og in object_grasps:
             rect = og.rectangle
             if arm is not None and arm[int(np.clip(round(rect.v_px), 0, h - 1)), int(np.clip(round(rect.u_px), 0, w - 1))]:
                 continue
-            gw = grasp_in_world(rect, obs.depth_m, obs.intrinsics, obs.extrinsics, max_width_m=max_width)
-            if gw is None or gw.top_point_m[2] - belt_z < MIN_HEIGHT_ABOVE_BELT_M:
-                continue
-            fit = fit_to_depth(gw, obs, belt_z_m=belt_z, max_width_m=max_width)
-            if fit is None:
+            fit = None
+            for delta in ANGLE_ADJUSTMENTS_RAD:  # the network's angle first, then the nearest that fits
+                gw = grasp_in_world(rect.with_(theta_rad=rect.theta_rad + delta), obs.depth_m, obs.intrinsics,
+                                    obs.extrinsics, max_width_m=max_width)
+                if gw is None or gw.top_point_m[2] - belt_z < MIN_HEIGHT_ABOVE_BELT_M:
+                    fit = "no object under the grasp centre"
+                    break
+                fit = fit_to_depth(gw, obs, objects, belt_z_m=belt_z, max_width_m=max_width)
+                if not isinstance(fit, str):
+                    break
+                self.rejections[fit] = self.rejections.get(fit, 0) + 1
+            if isinstance(fit, str):
                 continue
             position, width_m, top_z = fit
+            rect = gw.rectangle
             category = CATEGORIES[rect.category - 1]
             grasps_of.setdefault(og.detection_index, []).append(WorldGrasp(
                 position, gw.yaw_rad, width_m, rect.quality, category, obs.time_s,
@@ -205,45 +238,59 @@ FINGER_CLEARANCE_M = 0.012
 """What the fingers land on must lie this far below the TCP (the pads reach 10 mm below it)."""
 
 
-def fit_to_depth(gw, obs: Observation, *, belt_z_m: float, max_width_m: float) -> tuple[np.ndarray, float, float] | None:
-    """The grasp fitted to the depth profile along its closing axis: (TCP position m, object width m, top z m).
+def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
+                 max_width_m: float) -> tuple[np.ndarray, float, float] | str:
+    """The grasp fitted to the depth image: (TCP position m, object width m, top z m), or why it does not fit.
 
-    The object's extent along the closing axis is measured in the depth image (the network's width map
-    is the least reliable of its outputs); the grasp is centred on it. None when no object is under the
-    centre, the object is wider than the gripper there, or a finger would land on something.
+    `objects` is the bool image of pixels above the background. The object's extent is measured along
+    the jaw through the grasp centre and the grasp moved to its middle (for a grasp across a long object,
+    the middle of its length), then along the closing axis (the network's width map is the least
+    reliable of its outputs) and the grasp centred on it. It does not fit when no object is under the
+    centre, the object is wider than the gripper there, or a finger would land on something (the real
+    surface heights, rails included, under each finger's footprint).
     """
-    from perception.world_grasp import height_profile_m, object_extent_m
+    from perception.world_grasp import height_profile_m, mask_profile, object_extent_m
 
     rect = gw.rectangle
     scale = gw.depth_m / obs.intrinsics.fx_px
     axis_uv, across_uv = rect.opening_axis_uv, rect.jaw_axis_uv
     offsets = np.arange(-PROFILE_HALF_LENGTH_M, PROFILE_HALF_LENGTH_M + 1e-9, PROFILE_STEP_M)
     args = (obs.depth_m, obs.intrinsics, obs.extrinsics)
-    profile = height_profile_m(np.array(rect.center_uv_px), axis_uv, offsets, *args, pixel_scale_m=scale,
-                               across_uv=across_uv, across_m=PROFILE_ACROSS_M)
-    extent = object_extent_m(profile, offsets, support_z_m=belt_z_m)
+    centre_uv = np.array(rect.center_uv_px)
+    along_jaw = object_extent_m(mask_profile(centre_uv, across_uv, offsets, objects, pixel_scale_m=scale), offsets)
+    if along_jaw is None:
+        return "no object under the grasp centre"
+    jaw_mid = 0.5 * (along_jaw[0] + along_jaw[1])
+    centre_uv = centre_uv + across_uv * jaw_mid / scale
+    extent = object_extent_m(mask_profile(centre_uv, axis_uv, offsets, objects, pixel_scale_m=scale,
+                                          across_uv=across_uv, across_m=PROFILE_ACROSS_M), offsets)
     if extent is None:
-        return None
+        return "no object under the grasp centre"
     lo, hi = extent
     width = hi - lo
     if width > max_width_m:
-        return None
-    inside = (offsets >= lo) & (offsets <= hi)
-    top_z = float(max(gw.top_point_m[2], np.nanpercentile(profile[inside], 90)))
+        return "wider than the gripper across the grasp"
+    mid = 0.5 * (lo + hi)
+    inside = offsets[(offsets >= lo) & (offsets <= hi)]
+    heights = height_profile_m(centre_uv, axis_uv, inside, *args, pixel_scale_m=scale, across_uv=across_uv,
+                               across_m=PROFILE_ACROSS_M)
+    top_z = float(np.nanpercentile(heights, 90)) if np.isfinite(heights).any() else float(gw.top_point_m[2])
     z_tcp = _tcp_height_m(top_z, belt_z_m)
     half_open = 0.5 * gripper_opening_m(width)
-    mid = 0.5 * (lo + hi)
     for side in (-1.0, 1.0):
         finger = mid + side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
-        z = height_profile_m(np.array(rect.center_uv_px), axis_uv, finger, *args, pixel_scale_m=scale,
+        z = height_profile_m(centre_uv, axis_uv, finger, *args, pixel_scale_m=scale,
                              across_uv=across_uv, across_m=FINGER_ACROSS_M)
         if np.nanmax(np.append(z, -np.inf)) > z_tcp - FINGER_CLEARANCE_M:
-            return None
+            return "a finger would land on something"
     R = obs.extrinsics.T_world_cam[:3, :3]
-    axis_world = R @ np.array([axis_uv[0], axis_uv[1], 0.0])
-    axis_world[2] = 0.0
-    axis_world /= np.linalg.norm(axis_world)
-    p = np.asarray(gw.top_point_m, float) + mid * axis_world
+
+    def world_direction(uv: np.ndarray) -> np.ndarray:
+        d = R @ np.array([uv[0], uv[1], 0.0])
+        d[2] = 0.0
+        return d / np.linalg.norm(d)
+
+    p = np.asarray(gw.top_point_m, float) + mid * world_direction(axis_uv) + jaw_mid * world_direction(across_uv)
     return np.array([p[0], p[1], z_tcp]), float(width), top_z
 
 
