@@ -70,7 +70,9 @@ class EpisodeSummary:
             ("recovery", f"{100 * self.recovery:.1f} %"),
             ("picks per minute (sim)", f"{self.picks_per_minute:.1f}"),
             ("cycle time median", f"{self.cycle_s_median:.2f} s"),
-            ("planner median", f"{self.planner_ms_median:.2f} ms"),
+            ("planner median", f"{self.planner_ms_median:.2f} ms" + (
+                " (" + ", ".join(f"{k} {v:.1f}" for k, v in self.timing_ms_median.items()) + ")"
+                if len(self.timing_ms_median) > 1 else "")),
             ("sim / wall time", f"{self.sim_seconds:.1f} s / {self.wall_seconds:.1f} s (x{self.real_time_factor:.1f})"),
         ]
         fails = ", ".join(f"{k} {v}" for k, v in self.failures.items() if v) or "none"

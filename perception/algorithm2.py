@@ -57,15 +57,20 @@ def box_mask(box_xyxy_px: Sequence[float], transform: CropTransform, side_px: in
 
 def grasps_in_detections(
     maps: PredictedMaps, transform: CropTransform, detections: Sequence[Detection], *, tau: float = QUALITY_THRESHOLD,
-    top_k: int = 3, min_distance_px: int = MIN_DISTANCE_PX,
+    top_k: int = 3, min_distance_px: int = MIN_DISTANCE_PX, allowed: np.ndarray | None = None,
 ) -> list[ObjectGrasp]:
-    """Algorithm 2: up to `top_k` grasps per detection, best first within each; detections in input order."""
+    """Algorithm 2: up to `top_k` grasps per detection, best first within each; detections in input order.
+
+    `allowed` (bool, network-input pixels) further limits where grasp centres may be (e.g. on the depth
+    foreground: a grasp centred on the belt inside a box grasps nothing)."""
     if top_k < 1:
         raise ValueError(f"top_k must be >= 1, got {top_k}")
     side = maps.quality.shape[0]
     out: list[ObjectGrasp] = []
     for index, det in enumerate(detections):
         mask = box_mask(det.box_xyxy_px, transform, side)
+        if allowed is not None:
+            mask &= allowed
         if not mask.any():
             continue
         for v, u in find_peaks(maps.quality, min_distance_px=min_distance_px, threshold=tau, max_peaks=top_k,

@@ -49,7 +49,7 @@ TAU = 0.1
 """Quality threshold of Algorithm 2 in the cell: the depth fit below rejects the grasps that would fail."""
 MAX_ARM_FRACTION_OF_BOX = 0.05
 """A detection whose box is more than this fraction arm pixels is discarded (the arm hides or is the object)."""
-ANGLE_ADJUSTMENTS_RAD = np.deg2rad([0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0])
+ANGLE_ADJUSTMENTS_RAD = np.deg2rad([0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0])
 """Turns of the network's grasp angle tried, in order, when the grasp does not fit the depth profile."""
 EDGE_MARGIN_PX = 3
 """Detections within this of the image's left or right edge (where the belt enters and leaves) are skipped."""
@@ -126,6 +126,7 @@ class NetworkPlanner:
         from perception.grasp_decoding import postprocess
         from perception.grasp_network import median_depth_m
         from perception.network_input import prepare_network_input
+        from perception.image_crop import crop_and_resize
         from perception.world_grasp import grasp_in_world, object_mask
 
         timing: dict[str, float] = {}
@@ -176,10 +177,13 @@ class NetworkPlanner:
         half = (crop_px - 1) / 2.0
         crop_box = (cu - half, cv - half, cu + half, cv + half)
         out.quality_map, out.quality_map_box_px = maps.quality, crop_box
-        object_grasps = grasps_in_detections(maps, net_in.transform, wanted, top_k=self.top_k, tau=self.tau)
+        objects = object_mask(obs.depth_m, self._background(cell))
+        foreground, _ = crop_and_resize(objects.astype(np.float32), center_uv=(cu, cv), crop_px=crop_px,
+                                        out_px=self.net.config.input_px)
+        object_grasps = grasps_in_detections(maps, net_in.transform, wanted, top_k=self.top_k, tau=self.tau,
+                                             allowed=np.nan_to_num(foreground) > 0.5)
         belt_z = cell.layout.top_z_m
         max_width = MAX_OPENING_M - WIDTH_MARGIN_M
-        objects = object_mask(obs.depth_m, self._background(cell))
         grasps_of: dict[int, list[WorldGrasp]] = {}
         for og in object_grasps:
             rect = og.rectangle

@@ -40,7 +40,7 @@ def run_benchmark(*, n_objects: int = 20, frames: int = 300, seed: int = 0, brow
 
     cfg = CellConfig(seed=seed)
     cfg.spawner.pool_per_category = max(cfg.spawner.pool_per_category, -(-n_objects // 13) + 1)
-    episode = build_episode(cfg, EpisodeConfig(objects=None, duration_s=1e9))
+    episode = build_episode(cfg, EpisodeConfig(planner="oracle", objects=None, duration_s=1e9))
     c = episode.cell
     placed = c.spawner.populate(c.model, c.data, n_objects, (c.layout.start_x_m + 0.05, c.layout.end_x_m - 0.05))
     c.settle(0.5)

@@ -55,7 +55,7 @@ def test_an_unreachable_bin_layout_is_refused(tmp_path):
     cfg = CellConfig()
     cfg.bins.positions_xy_m = [(-0.50, -0.42), (0.50, -0.42), (-0.40, -0.74), (1.5, -1.5)]
     with pytest.raises(ConfigError, match="bin 'glass' at \\(1.50, -1.50\\) m is out of the arm's reach"):
-        run_episode(cfg, EpisodeConfig(objects=1))
+        run_episode(cfg, EpisodeConfig(planner="oracle", objects=1))
 
 
 def test_record_writes_a_playable_mp4_of_the_episode(tmp_path, capsys):

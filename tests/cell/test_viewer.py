@@ -43,7 +43,7 @@ def watched(tmp_path_factory):
     from cell.viewer.live import LiveSession
 
     tmp = tmp_path_factory.mktemp("watched")
-    cfg = EpisodeConfig(objects=None, duration_s=DURATION_S, targets=CATEGORIES)
+    cfg = EpisodeConfig(planner="oracle", objects=None, duration_s=DURATION_S, targets=CATEGORIES)
     headless = run_episode(_busy_cell(), cfg, out_dir=tmp / "headless")
     session = LiveSession(_busy_cell(), cfg, port=0, pacing="as fast as possible", out_dir=tmp / "live",
                           save_states=tmp / "states")
@@ -219,13 +219,13 @@ def test_a_planners_quality_map_boxes_and_image_rectangles_are_drawn_where_it_sa
     assert len(u) > 50 and 216 <= u.min() and u.max() <= 263 and 109 <= v.min() and v.max() <= 130
 
 
-def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_unknown_planners_are_explained():
+def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_the_planner_can_be_switched():
     from websockets.sync.client import connect
 
     import viser
     from cell.viewer.live import LiveSession
 
-    session = LiveSession(CellConfig(seed=1), EpisodeConfig(objects=None, duration_s=600.0), port=0)
+    session = LiveSession(CellConfig(seed=1), EpisodeConfig(planner="oracle", objects=None, duration_s=600.0), port=0)
     stop = threading.Event()
     thread = threading.Thread(target=session.run, kwargs={"stop": stop})
     thread.start()
@@ -239,11 +239,11 @@ def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_unknown_p
             time.sleep(1.0)
             assert session.episode.cell.time_s > t0 + 0.3, "the episode stopped after a browser dropped"
         session.requests.set("planner", "cegrnet")
-        deadline = time.time() + 10
-        while "not available yet" not in session.controls.message and time.time() < deadline:
+        deadline = time.time() + 30
+        while session.episode.planner.name != "cegrnet" and time.time() < deadline:
             time.sleep(0.05)
-        assert "not available yet" in session.controls.message
-        assert session.episode.planner.name == "oracle"
+        assert session.episode.planner.name == "cegrnet"
+        assert "planner `cegrnet`" in session.controls.message
     finally:
         stop.set()
         thread.join(timeout=30)

@@ -37,7 +37,7 @@ def live():
     sync_api = pytest.importorskip("playwright.sync_api")
     from cell.viewer.live import LiveSession
 
-    session = LiveSession(CellConfig(seed=0), EpisodeConfig(objects=None, duration_s=600.0), port=0)
+    session = LiveSession(CellConfig(seed=0), EpisodeConfig(planner="oracle", objects=None, duration_s=600.0), port=0)
     stop = threading.Event()
     thread = threading.Thread(target=session.run, kwargs={"stop": stop})
     thread.start()
