@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from perception.camera_geometry import CameraExtrinsics, CameraIntrinsics, deproject_pixels
 from perception.grasp_rectangle import GraspRectangle
@@ -119,6 +120,16 @@ def height_profile_m(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: n
     return np.where(np.isfinite(z), z, np.nan)
 
 
+def nearest_depth_profile_m(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray,
+                            depth_m: np.ndarray, *, pixel_scale_m: float, across_uv: np.ndarray | None = None,
+                            across_m: np.ndarray | None = None) -> np.ndarray:
+    """Camera z-depth (m) nearest the camera at each offset (see `height_profile_m`); NaN where none."""
+    uv = _line_pixels(center_uv_px, axis_uv, offsets_m, pixel_scale_m, across_uv, across_m)
+    d = _sample(depth_m, uv, 0.0)
+    d = np.where(np.isfinite(d) & (d > 0), d, np.inf).min(axis=1)
+    return np.where(np.isfinite(d), d, np.nan)
+
+
 def mask_profile(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.ndarray, mask: np.ndarray, *,
                  pixel_scale_m: float, across_uv: np.ndarray | None = None,
                  across_m: np.ndarray | None = None) -> np.ndarray:
@@ -130,10 +141,12 @@ def mask_profile(center_uv_px: np.ndarray, axis_uv: np.ndarray, offsets_m: np.nd
 
 def object_mask(depth_m: np.ndarray, background_depth_m: np.ndarray) -> np.ndarray:
     """Bool (H, W): pixels whose surface lies at least `MIN_OBJECT_HEIGHT_M` nearer the camera than the
-    background (depth of the empty support, e.g. a belt with its rails) at that pixel."""
+    background (depth of the empty support, e.g. a belt with its rails) at that pixel, with enclosed
+    holes filled: the floor seen inside an open tub or a tape roll belongs to the object's outline."""
     d = np.asarray(depth_m)
     valid = np.isfinite(d) & (d > 0)
-    return valid & (np.asarray(background_depth_m) - np.where(valid, d, np.inf) >= MIN_OBJECT_HEIGHT_M)
+    above = valid & (np.asarray(background_depth_m) - np.where(valid, d, np.inf) >= MIN_OBJECT_HEIGHT_M)
+    return ndimage.binary_fill_holes(above)
 
 
 def object_extent_m(is_object: np.ndarray, offsets_m: np.ndarray) -> tuple[float, float] | None:

@@ -193,8 +193,8 @@ class NetworkPlanner:
             for delta in ANGLE_ADJUSTMENTS_RAD:  # the network's angle first, then the nearest that fits
                 gw = grasp_in_world(rect.with_(theta_rad=rect.theta_rad + delta), obs.depth_m, obs.intrinsics,
                                     obs.extrinsics, max_width_m=max_width)
-                if gw is None or gw.top_point_m[2] - belt_z < MIN_HEIGHT_ABOVE_BELT_M:
-                    fit = "no object under the grasp centre"
+                if gw is None:
+                    fit = "no depth under the grasp"
                     break
                 fit = fit_to_depth(gw, obs, objects, belt_z_m=belt_z, max_width_m=max_width)
                 if not isinstance(fit, str):
@@ -253,49 +253,57 @@ def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
     centre, the object is wider than the gripper there, or a finger would land on something (the real
     surface heights, rails included, under each finger's footprint).
     """
-    from perception.world_grasp import height_profile_m, mask_profile, object_extent_m
+    from perception.camera_geometry import deproject_pixels
+    from perception.world_grasp import height_profile_m, mask_profile, nearest_depth_profile_m, object_extent_m
 
     rect = gw.rectangle
-    scale = gw.depth_m / obs.intrinsics.fx_px
     axis_uv, across_uv = rect.opening_axis_uv, rect.jaw_axis_uv
     offsets = np.arange(-PROFILE_HALF_LENGTH_M, PROFILE_HALF_LENGTH_M + 1e-9, PROFILE_STEP_M)
     args = (obs.depth_m, obs.intrinsics, obs.extrinsics)
-    centre_uv = np.array(rect.center_uv_px)
-    along_jaw = object_extent_m(mask_profile(centre_uv, across_uv, offsets, objects, pixel_scale_m=scale), offsets)
-    if along_jaw is None:
-        return "no object under the grasp centre"
-    jaw_mid = 0.5 * (along_jaw[0] + along_jaw[1])
-    centre_uv = centre_uv + across_uv * jaw_mid / scale
-    extent = object_extent_m(mask_profile(centre_uv, axis_uv, offsets, objects, pixel_scale_m=scale,
-                                          across_uv=across_uv, across_m=PROFILE_ACROSS_M), offsets)
-    if extent is None:
-        return "no object under the grasp centre"
-    lo, hi = extent
-    width = hi - lo
+
+    def measure(scale: float):
+        centre_uv = np.array(rect.center_uv_px)
+        along_jaw = object_extent_m(mask_profile(centre_uv, across_uv, offsets, objects, pixel_scale_m=scale), offsets)
+        if along_jaw is None:
+            return "no object under the grasp centre"
+        centre_uv = centre_uv + across_uv * 0.5 * (along_jaw[0] + along_jaw[1]) / scale
+        extent = object_extent_m(mask_profile(centre_uv, axis_uv, offsets, objects, pixel_scale_m=scale,
+                                              across_uv=across_uv, across_m=PROFILE_ACROSS_M), offsets)
+        if extent is None:
+            return "no object under the grasp centre"
+        lo, hi = extent
+        inside = offsets[(offsets >= lo) & (offsets <= hi)]
+        nearest = nearest_depth_profile_m(centre_uv, axis_uv, inside, obs.depth_m, pixel_scale_m=scale,
+                                          across_uv=across_uv, across_m=PROFILE_ACROSS_M)
+        if not np.isfinite(nearest).any():
+            return "no object under the grasp centre"
+        top_depth = float(np.nanpercentile(nearest, 10))  # the rim of a cup, not the floor seen inside it
+        return centre_uv + axis_uv * 0.5 * (lo + hi) / scale, hi - lo, top_depth
+
+    # Metres per pixel at the top's depth: measured once at the rectangle's depth, then at the top found.
+    m = measure(gw.depth_m / obs.intrinsics.fx_px)
+    if isinstance(m, str):
+        return m
+    m = measure(m[2] / obs.intrinsics.fx_px)
+    if isinstance(m, str):
+        return m
+    centre_uv, width, top_depth = m
+    scale = top_depth / obs.intrinsics.fx_px
     if width > max_width_m:
         return "wider than the gripper across the grasp"
-    mid = 0.5 * (lo + hi)
-    inside = offsets[(offsets >= lo) & (offsets <= hi)]
-    heights = height_profile_m(centre_uv, axis_uv, inside, *args, pixel_scale_m=scale, across_uv=across_uv,
-                               across_m=PROFILE_ACROSS_M)
-    top_z = float(np.nanpercentile(heights, 90)) if np.isfinite(heights).any() else float(gw.top_point_m[2])
+    top = deproject_pixels(centre_uv[None], np.array([top_depth]), obs.intrinsics, obs.extrinsics)[0]
+    top_z = float(top[2])
+    if top_z - belt_z_m < MIN_HEIGHT_ABOVE_BELT_M:
+        return "no object under the grasp centre"
     z_tcp = _tcp_height_m(top_z, belt_z_m)
     half_open = 0.5 * gripper_opening_m(width)
     for side in (-1.0, 1.0):
-        finger = mid + side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
+        finger = side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
         z = height_profile_m(centre_uv, axis_uv, finger, *args, pixel_scale_m=scale,
                              across_uv=across_uv, across_m=FINGER_ACROSS_M)
         if np.nanmax(np.append(z, -np.inf)) > z_tcp - FINGER_CLEARANCE_M:
             return "a finger would land on something"
-    R = obs.extrinsics.T_world_cam[:3, :3]
-
-    def world_direction(uv: np.ndarray) -> np.ndarray:
-        d = R @ np.array([uv[0], uv[1], 0.0])
-        d[2] = 0.0
-        return d / np.linalg.norm(d)
-
-    p = np.asarray(gw.top_point_m, float) + mid * world_direction(axis_uv) + jaw_mid * world_direction(across_uv)
-    return np.array([p[0], p[1], z_tcp]), float(width), top_z
+    return np.array([top[0], top[1], z_tcp]), float(width), top_z
 
 
 def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
