@@ -19,7 +19,7 @@ from cell.config import CellConfig
 from cell.episode import Episode, EpisodeConfig
 from cell.metrics import EpisodeSummary
 from cell.planners import make_planner
-from cell.world import Cell, build_cell
+from cell.world import STREAM_APPEARANCE, Cell, build_cell, stream_rng
 
 __all__ = ["CellConfig", "EpisodeConfig", "Episode", "EpisodeSummary", "Cell", "build_cell", "build_episode",
            "make_planner", "run_episode"]
@@ -31,6 +31,9 @@ def build_episode(config: CellConfig, episode: EpisodeConfig, *, events_path: Pa
     if config.bins.targets is None:
         config.bins.targets = tuple(episode.targets) if episode.targets is not None else None
     cell = build_cell(config)
+    # The episode's look (lighting, belt and object colours, camera pose), drawn once from its seed; what
+    # `config.randomization` switches off keeps its nominal value.
+    cell.appearance.apply(stream_rng(config.seed, STREAM_APPEARANCE))
     try:
         return Episode(cell, planner, episode, events_path=events_path)
     except BaseException:

@@ -192,8 +192,12 @@ class Episode:
             if g.object_id < 0:
                 uv = g.image_rect[:2] if g.image_rect is not None else g.info.get("image_uv_px")
                 if uv is not None:
+                    # Under the centre; if that is background (the hole of a tape roll), the object most
+                    # seen between the jaws.
+                    half = 0.25 * float(g.image_rect[3]) if g.image_rect is not None else 3.0
                     u, v = (int(np.clip(round(float(c)), 0, n - 1)) for c, n in zip(uv, (w, h)))
-                    window = instance[max(v - 3, 0):v + 4, max(u - 3, 0):u + 4]
+                    r = max(int(round(half)), 3)
+                    window = instance[max(v - r, 0):v + r + 1, max(u - r, 0):u + r + 1]
                     ids = window[window >= 0]
                     oid = int(instance[v, u]) if instance[v, u] >= 0 else (int(np.bincount(ids).argmax()) if ids.size else -1)
                     g = replace(g, object_id=oid)

@@ -122,7 +122,7 @@ class NetworkPlanner:
 
     def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
         from perception.algorithm2 import grasps_in_detections
-        from perception.camera_geometry import deproject_pixels
+        from perception.camera_geometry import deproject_pixels, project_points
         from perception.grasp_decoding import postprocess
         from perception.grasp_network import median_depth_m
         from perception.network_input import prepare_network_input
@@ -203,7 +203,12 @@ class NetworkPlanner:
             if isinstance(fit, str):
                 continue
             position, width_m, top_z = fit
-            rect = gw.rectangle
+            # The rectangle of the fitted grasp, for display and for the referee: centred on its top.
+            (u_fit, v_fit), z_fit = (a[0] for a in project_points(np.array([[*position[:2], top_z]]), obs.intrinsics,
+                                                                  obs.extrinsics))
+            opening_px = gripper_opening_m(width_m) * obs.intrinsics.fx_px / z_fit
+            rect = gw.rectangle.with_(center_uv_px=(u_fit, v_fit), width_px=opening_px,
+                                      jaw_px=PAD_WIDTH_M * obs.intrinsics.fx_px / z_fit)
             category = CATEGORIES[rect.category - 1]
             grasps_of.setdefault(og.detection_index, []).append(WorldGrasp(
                 position, gw.yaw_rad, width_m, rect.quality, category, obs.time_s,
@@ -253,7 +258,7 @@ def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
     centre, the object is wider than the gripper there, or a finger would land on something (the real
     surface heights, rails included, under each finger's footprint).
     """
-    from perception.camera_geometry import deproject_pixels
+    from perception.camera_geometry import deproject_pixels, project_points
     from perception.world_grasp import height_profile_m, mask_profile, nearest_depth_profile_m, object_extent_m
 
     rect = gw.rectangle
@@ -296,6 +301,13 @@ def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
     if top_z - belt_z_m < MIN_HEIGHT_ABOVE_BELT_M:
         return "no object under the grasp centre"
     z_tcp = _tcp_height_m(top_z, belt_z_m)
+    if top_z - belt_z_m > TALL_OBJECT_M:
+        refit = _centre_on_top(top, axis_uv, across_uv, obs, objects, band_m=top_z - z_tcp + PAD_HALF_HEIGHT_M)
+        if refit is not None:
+            top, width = refit
+            centre_uv = project_points(top[None], obs.intrinsics, obs.extrinsics)[0][0]
+            if width > max_width_m:
+                return "wider than the gripper across the grasp"
     half_open = 0.5 * gripper_opening_m(width)
     for side in (-1.0, 1.0):
         finger = side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
@@ -304,6 +316,52 @@ def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
         if np.nanmax(np.append(z, -np.inf)) > z_tcp - FINGER_CLEARANCE_M:
             return "a finger would land on something"
     return np.array([top[0], top[1], z_tcp]), float(width), top_z
+
+
+TALL_OBJECT_M = 0.08
+"""Objects taller than this are re-centred on their top in the world (perspective shows their sides)."""
+PAD_HALF_HEIGHT_M = 0.010
+"""The pads reach this far below the TCP."""
+PAD_WIDTH_M = 0.020
+"""Width of a pad across the closing direction (the jaw of a displayed rectangle)."""
+TOP_WINDOW_M = 0.07
+"""Half size of the world square about the grasp in which the top's points are gathered."""
+
+
+def _centre_on_top(top_m: np.ndarray, axis_uv: np.ndarray, across_uv: np.ndarray, obs: Observation,
+                   objects: np.ndarray, *, band_m: float) -> tuple[np.ndarray, float] | None:
+    """A tall object seen off the optical axis shows its side in the image, so image extents mix its top
+    with its flank: re-centre on the world points of the part the fingers close around (down to `band_m`
+    below its top). (top point m, width m along the closing axis), or None when too few points are there."""
+    from perception.camera_geometry import deproject_pixels, project_points
+
+    K, ext = obs.intrinsics, obs.extrinsics
+    uv_top, z_cam = project_points(top_m[None], K, ext)
+    u, v = uv_top[0]
+    r_px = int(np.ceil(2 * TOP_WINDOW_M * K.fx_px / max(float(z_cam[0]), 1e-3)))
+    h, w = objects.shape
+    u0, u1 = max(int(u) - r_px, 0), min(int(u) + r_px + 1, w)
+    v0, v1 = max(int(v) - r_px, 0), min(int(v) + r_px + 1, h)
+    vs, us = np.nonzero(objects[v0:v1, u0:u1])
+    if vs.size < 20:
+        return None
+    uv = np.stack([us + u0, vs + v0], axis=1).astype(float)
+    pts = deproject_pixels(uv, obs.depth_m[vs + v0, us + u0], K, ext)
+    near = (np.abs(pts[:, 0] - top_m[0]) < TOP_WINDOW_M) & (np.abs(pts[:, 1] - top_m[1]) < TOP_WINDOW_M)
+    pts = pts[near & (pts[:, 2] >= top_m[2] - band_m)]
+    if len(pts) < 20:
+        return None
+    R = ext.T_world_cam[:3, :3]
+    closing = R @ np.array([axis_uv[0], axis_uv[1], 0.0])
+    jaw = R @ np.array([across_uv[0], across_uv[1], 0.0])
+    closing, jaw = closing[:2] / np.linalg.norm(closing[:2]), jaw[:2] / np.linalg.norm(jaw[:2])
+    rel = pts[:, :2] - top_m[:2]
+    a, b = rel @ closing, rel @ jaw
+    a_lo, a_hi = np.percentile(a, [1, 99])
+    b_lo, b_hi = np.percentile(b, [1, 99])
+    centre = top_m.copy()
+    centre[:2] += 0.5 * (a_lo + a_hi) * closing + 0.5 * (b_lo + b_hi) * jaw
+    return centre, float(a_hi - a_lo)
 
 
 def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
