@@ -51,7 +51,11 @@ class GraspDecoder(nn.Module):
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         x = self.pad(self.dropout(self.up(self.residual(x))))
-        return {name: head(x) for name, head in self.heads.items()}
+        # The heads run in fp32 even under bf16 autocast: cos 2theta and sin 2theta are small where the
+        # network is unsure, and bf16's 8-bit mantissa would turn the angle read from them.
+        with torch.autocast(x.device.type, enabled=False):
+            x = x.float()
+            return {name: head(x) for name, head in self.heads.items()}
 
 
 def init_weights(module: nn.Module) -> None:
