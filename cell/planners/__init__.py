@@ -1,7 +1,8 @@
 """Grasp planners behind one contract (`cell.planners.base.Planner`).
 
 `oracle` plans from ground truth; `cegrnet` (the default of the episode) and `grconvnet` from the camera,
-with the shipped detector and grasp-network weights (`cell.planners.network_planner`).
+with the shipped detector and grasp-network weights (`cell.planners.network_planner`); `cegrnet_nofit`
+is CE-GR-NET's grasps as decoded, without the planner's depth fit (an ablation).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from cell.exceptions import ConfigError
 from cell.planners.base import Planner, PlanOutput
 from cell.planners.oracle import OraclePlanner
 
-NETWORK_PLANNERS = ("cegrnet", "grconvnet")
+NETWORK_PLANNERS = ("cegrnet", "grconvnet", "cegrnet_nofit")
 PLANNER_NAMES = ("oracle", *NETWORK_PLANNERS)
 DEFAULT_PLANNER = "cegrnet"
 

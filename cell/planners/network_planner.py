@@ -73,7 +73,8 @@ class NetworkPlanner:
     """Simulated seconds between planning calls while the arm waits (a call costs tens of ms of wall time)."""
 
     def __init__(self, name: str, *, grasp_weights: Path | str, detector_weights: Path | str = DETECTOR_WEIGHTS,
-                 precision: str = "auto", top_k: int = TOP_K, tau: float = TAU, detector=None):
+                 precision: str = "auto", top_k: int = TOP_K, tau: float = TAU, depth_fit: bool = True,
+                 detector=None):
         from perception.grasp_network import GraspNetwork
 
         self.name = name
@@ -92,6 +93,8 @@ class NetworkPlanner:
         self.detector = detector
         self.top_k = top_k
         self.tau = tau
+        self.depth_fit = depth_fit
+        """False: grasps exactly as the network decodes them (centre, angle, width), no depth fit (an ablation)."""
         self.background_depth_m: np.ndarray | None = None
         self.rejections: dict[str, int] = {}
         """Decoded grasps the depth fit turned down so far, by reason."""
@@ -190,7 +193,13 @@ class NetworkPlanner:
             if arm is not None and arm[int(np.clip(round(rect.v_px), 0, h - 1)), int(np.clip(round(rect.u_px), 0, w - 1))]:
                 continue
             fit = None
-            for delta in ANGLE_ADJUSTMENTS_RAD:  # the network's angle first, then the nearest that fits
+            if not self.depth_fit:  # the network's grasp as decoded, at its top's depth
+                gw = grasp_in_world(rect, obs.depth_m, obs.intrinsics, obs.extrinsics, max_width_m=max_width)
+                if gw is None or gw.top_point_m[2] - belt_z < MIN_HEIGHT_ABOVE_BELT_M:
+                    continue
+                top_z = float(gw.top_point_m[2])
+                fit = np.array([*gw.top_point_m[:2], _tcp_height_m(top_z, belt_z)]), gw.width_m, top_z
+            for delta in ANGLE_ADJUSTMENTS_RAD if fit is None else ():  # the network's angle first, then the nearest that fits
                 gw = grasp_in_world(rect.with_(theta_rad=rect.theta_rad + delta), obs.depth_m, obs.intrinsics,
                                     obs.extrinsics, max_width_m=max_width)
                 if gw is None:
@@ -374,5 +383,8 @@ def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
 
 
 def make_network_planner(name: str) -> NetworkPlanner:
-    """The `cegrnet` or `grconvnet` planner with the shipped weights."""
+    """`cegrnet` or `grconvnet` with the shipped weights; `cegrnet_nofit`: CE-GR-NET's grasps as decoded,
+    without the depth fit (an ablation that shows what the fit adds)."""
+    if name == "cegrnet_nofit":
+        return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS["cegrnet"], depth_fit=False)
     return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS[name])
