@@ -45,14 +45,18 @@ GRASP_WEIGHTS = {"cegrnet": WEIGHTS_DIR / "cegrnet.pt", "grconvnet": WEIGHTS_DIR
 DETECTOR_WEIGHTS = WEIGHTS_DIR / "detector.pt"
 TOP_K = 3
 """Grasps kept per detection (Algorithm 2)."""
+CONFIDENT_DETECTION = 0.7
+"""Below this detection score, a grasp is used only if the grasp network's pixel class agrees with the box's."""
 TAU = 0.1
 """Quality threshold of Algorithm 2 in the cell: the depth fit below rejects the grasps that would fail."""
 MAX_ARM_FRACTION_OF_BOX = 0.05
 """A detection whose box is more than this fraction arm pixels is discarded (the arm hides or is the object)."""
 ANGLE_ADJUSTMENTS_RAD = np.deg2rad([0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0])
 """Turns of the network's grasp angle tried, in order, when the grasp does not fit the depth profile."""
-EDGE_MARGIN_PX = 3
-"""Detections within this of the image's left or right edge (where the belt enters and leaves) are skipped."""
+EDGE_MARGIN_PX = 60
+"""Detections within this of the image's left or right edge (where the belt enters and leaves) wait: the
+object may not be whole yet, and near the edge it is seen from the side, which the classes suffer from
+most (measured: 9 picks of seed 0, sort accuracy 78 % at 3 px, 89 % at 60 px)."""
 MIN_HEIGHT_ABOVE_BELT_M = 0.005
 """A grasp whose 'top' is lower than this above the belt is on the belt, not on an object."""
 TOP_BELOW_GRASP_MIN_M = 0.005
@@ -153,7 +157,7 @@ class NetworkPlanner:
         if arm is not None:
             detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]
         width_px = obs.depth_m.shape[1]
-        # An object cut by the image's upstream or downstream edge is only partly seen: wait until it is whole.
+        # Near the image's upstream or downstream edge an object is partly seen or seen from the side: wait.
         detections = [det for det in detections if det.box_xyxy_px[0] > EDGE_MARGIN_PX
                       and det.box_xyxy_px[2] < width_px - 1 - EDGE_MARGIN_PX]
         view_dets = [ViewDetection(tuple(float(b) for b in det.box_xyxy_px), CATEGORIES[det.category - 1],
@@ -219,6 +223,12 @@ class NetworkPlanner:
             rect = gw.rectangle.with_(center_uv_px=(u_fit, v_fit), width_px=opening_px,
                                       jaw_px=PAD_WIDTH_M * obs.intrinsics.fx_px / z_fit)
             category = CATEGORIES[rect.category - 1]
+            score = float(wanted[og.detection_index].score)
+            if score < CONFIDENT_DETECTION and og.pixel_category != rect.category:
+                # The two stages disagree on an object the detector is unsure of: better to look again
+                # as it comes closer than to drop it into the wrong bin.
+                self.rejections["unsure class"] = self.rejections.get("unsure class", 0) + 1
+                continue
             grasps_of.setdefault(og.detection_index, []).append(WorldGrasp(
                 position, gw.yaw_rad, width_m, rect.quality, category, obs.time_s,
                 image_rect=(rect.u_px, rect.v_px, rect.theta_rad, rect.width_px, rect.jaw_px),
@@ -235,7 +245,7 @@ class NetworkPlanner:
                     continue
                 p = deproject_pixels(centre[None], np.array([z]), obs.intrinsics, obs.extrinsics)[0]
                 grasps_of[index] = [WorldGrasp(p, 0.0, float("inf"), 0.0, CATEGORIES[det.category - 1], obs.time_s,
-                                               info={"no_grasp": "no grasp above tau in the box that fits the depth",
+                                               info={"no_grasp": "no grasp above tau in the box that fits the depth (or whose class the two stages agree on)",
                                                      "image_uv_px": centre.tolist()})]
         # Most downstream object first (it leaves the pick zone soonest), each object's grasps best first.
         order = sorted(grasps_of, key=lambda i: -(wanted[i].box_xyxy_px[0] + wanted[i].box_xyxy_px[2]))
