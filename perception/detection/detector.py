@@ -31,11 +31,13 @@ MAX_CANDIDATES = 1000
 
 
 def postprocess(decoded: torch.Tensor, *, score_threshold: float, iou_threshold: float,
-                max_detections: int = MAX_DETECTIONS) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                max_detections: int = MAX_DETECTIONS,
+                class_agnostic: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """(boxes (K, 4) input px, category ids 1..C (K,), scores (K,)) of one image's decoded (N, 5 + C) output.
 
     score = objectness x best class probability; candidates above `score_threshold` (at most MAX_CANDIDATES,
-    best first) go through per-class NMS at `iou_threshold`.
+    best first) go through per-class NMS at `iou_threshold` (with `class_agnostic`, one NMS over all classes:
+    one box per object, of its most likely class, as a robot that acts on each object once needs).
     """
     obj = decoded[:, 4]
     cls_prob, cls = decoded[:, 5:].max(1)
@@ -45,7 +47,7 @@ def postprocess(decoded: torch.Tensor, *, score_threshold: float, iou_threshold:
     if score.numel() > MAX_CANDIDATES:
         top = torch.topk(score, MAX_CANDIDATES).indices
         boxes, score, cls = boxes[top], score[top], cls[top]
-    kept = batched_nms(boxes, score, cls, iou_threshold)[:max_detections]
+    kept = batched_nms(boxes, score, torch.zeros_like(cls) if class_agnostic else cls, iou_threshold)[:max_detections]
     return boxes[kept], cls[kept] + 1, score[kept]
 
 
@@ -78,21 +80,25 @@ class Detector:
         return self.model.decode(maps)
 
     def detect(self, rgb: np.ndarray, *, score_threshold: float = SCORE_THRESHOLD,
-               iou_threshold: float = IOU_THRESHOLD, max_detections: int = MAX_DETECTIONS) -> list[Detection]:
-        """Detections in `rgb` ((H, W, 3) uint8), boxes in its inclusive pixels, best score first."""
+               iou_threshold: float = IOU_THRESHOLD, max_detections: int = MAX_DETECTIONS,
+               class_agnostic: bool = False) -> list[Detection]:
+        """Detections in `rgb` ((H, W, 3) uint8), boxes in its inclusive pixels, best score first
+        (`class_agnostic`: see `postprocess`)."""
         rgb = np.asarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"detect expects an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
         lb = self.letterbox(rgb.shape[1], rgb.shape[0])
         decoded = self.forward_inputs(resize_to_input(rgb, lb)[None])[0]
         return self.to_detections(decoded, lb, (rgb.shape[1], rgb.shape[0]), score_threshold=score_threshold,
-                                  iou_threshold=iou_threshold, max_detections=max_detections)
+                                  iou_threshold=iou_threshold, max_detections=max_detections,
+                                  class_agnostic=class_agnostic)
 
     @staticmethod
     def to_detections(decoded: torch.Tensor, lb: Letterbox, image_wh: tuple[int, int], *, score_threshold: float,
-                      iou_threshold: float, max_detections: int = MAX_DETECTIONS) -> list[Detection]:
+                      iou_threshold: float, max_detections: int = MAX_DETECTIONS,
+                      class_agnostic: bool = False) -> list[Detection]:
         boxes, cats, scores = postprocess(decoded, score_threshold=score_threshold, iou_threshold=iou_threshold,
-                                          max_detections=max_detections)
+                                          max_detections=max_detections, class_agnostic=class_agnostic)
         cam = lb.boxes_to_camera(boxes.numpy())
         w, h = image_wh
         cam[:, [0, 2]] = cam[:, [0, 2]].clip(0, w - 1)

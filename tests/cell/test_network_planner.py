@@ -26,7 +26,7 @@ class GroundTruthBoxes:
     def __init__(self, cell):
         self.cell = cell
 
-    def detect(self, rgb):
+    def detect(self, rgb, **options):
         instance, category = self.cell.camera.render_segmentation(self.cell.data)
         out = []
         for i in np.unique(instance[instance >= 0]):

@@ -255,3 +255,18 @@ def test_a_file_that_is_not_detector_weights_is_refused_clearly(tmp_path):
     torch.save(record, other)
     with pytest.raises(WeightsError, match="do not fit"):
         load_detector(other)
+
+
+def test_class_agnostic_nms_keeps_one_box_per_object():
+    import torch
+
+    from perception.detection.detector import postprocess
+
+    # Two candidates on one object with different classes, one elsewhere: (x0, y0, x1, y1, obj, p_c0, p_c1).
+    decoded = torch.tensor([[10.0, 10.0, 50.0, 50.0, 0.9, 0.9, 0.1],
+                            [12.0, 11.0, 51.0, 49.0, 0.8, 0.2, 0.8],
+                            [100.0, 100.0, 140.0, 140.0, 0.9, 0.1, 0.9]])
+    boxes, cats, _ = postprocess(decoded, score_threshold=0.25, iou_threshold=0.45)
+    assert len(boxes) == 3  # per class, the wrong-class box on the first object survives
+    boxes, cats, _ = postprocess(decoded, score_threshold=0.25, iou_threshold=0.45, class_agnostic=True)
+    assert len(boxes) == 2 and sorted(cats.tolist()) == [1, 2]
