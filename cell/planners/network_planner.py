@@ -33,6 +33,7 @@ from cell.exceptions import ConfigError
 from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.planners.base import Detection as ViewDetection
 from cell.planners.base import PlanOutput
+from cell.planners.object_memory import ObjectMemory
 from cell.planners.oracle import MAX_GRASP_DEPTH_BELOW_TOP_M, PAD_CLEARANCE_ABOVE_BELT_M, WIDTH_MARGIN_M
 from cell.waste import CATEGORIES
 from robots import MAX_OPENING_M
@@ -101,6 +102,8 @@ class NetworkPlanner:
         self.depth_fit = depth_fit
         """False: grasps exactly as the network decodes them (centre, angle, width), no depth fit (an ablation)."""
         self.background_depth_m: np.ndarray | None = None
+        self.memory = ObjectMemory()
+        """Class votes of the objects seen in recent looks."""
         self.rejections: dict[str, int] = {}
         """Decoded grasps the depth fit turned down so far, by reason."""
 
@@ -110,6 +113,7 @@ class NetworkPlanner:
         Call it with no object in view (the episode does, before the first object enters the belt)."""
         mujoco.mj_forward(cell.model, cell.data)
         self.background_depth_m = cell.camera.render_depth(cell.data)
+        self.memory.clear()
 
     def _background(self, cell: "Cell") -> np.ndarray:
         if self.background_depth_m is None:
@@ -118,6 +122,31 @@ class NetworkPlanner:
         return self.background_depth_m
 
     # --- stages ---------------------------------------------------------------------------------
+    def _vote(self, detections: list, obs: Observation, cell: "Cell") -> list:
+        """Each detection with the class voted over the looks at its object (`ObjectMemory`); where the
+        votes overrule this look's class, its score times the votes' share."""
+        from perception.algorithm2 import Detection
+        from perception.camera_geometry import deproject_pixels
+        from perception.grasp_network import median_depth_m
+
+        points = []
+        for det in detections:
+            x0, y0, x1, y1 = det.box_xyxy_px
+            centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
+            z = median_depth_m(obs.depth_m, *centre, half_px=5)
+            points.append(None if z is None else deproject_pixels(centre[None], np.array([z]), obs.intrinsics,
+                                                                  obs.extrinsics)[0])
+        voted = self.memory.update(points, [d.category for d in detections], [d.score for d in detections],
+                                   time_s=obs.time_s, belt_velocity_mps=np.array([cell.belt_speed_mps, 0.0, 0.0]))
+        out = []
+        for det, p, c in zip(detections, points, voted):
+            score = float(det.score)
+            if p is not None and c != det.category:  # the votes overrule this look: their share is the score
+                obj = min(self.memory.objects, key=lambda o: float(np.linalg.norm(o.position_m[:2] - p[:2])))
+                score *= obj.scores[c] / sum(obj.scores.values())
+            out.append(Detection(det.box_xyxy_px, int(c), score))
+        return out
+
     def _render(self, cell: "Cell") -> Observation:
         m, d = cell.model, cell.data
         mujoco.mj_forward(m, d)
@@ -157,6 +186,7 @@ class NetworkPlanner:
         lap("detect")
         if arm is not None:
             detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]
+        detections = self._vote(detections, obs, cell)
         width_px = obs.depth_m.shape[1]
         # Near the image's upstream or downstream edge an object is partly seen or seen from the side: wait.
         detections = [det for det in detections if det.box_xyxy_px[0] > EDGE_MARGIN_PX
