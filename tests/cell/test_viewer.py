@@ -240,7 +240,7 @@ def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_the_plann
             assert session.episode.cell.time_s > t0 + 0.3, "the episode stopped after a browser dropped"
         session.requests.set("planner", "cegrnet")
         deadline = time.time() + 30
-        while session.episode.planner.name != "cegrnet" and time.time() < deadline:
+        while "planner `cegrnet`" not in session.controls.message and time.time() < deadline:
             time.sleep(0.05)
         assert session.episode.planner.name == "cegrnet"
         assert "planner `cegrnet`" in session.controls.message
