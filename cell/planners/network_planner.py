@@ -47,8 +47,11 @@ DETECTOR_WEIGHTS = WEIGHTS_DIR / "detector.pt"
 TOP_K = 3
 """Grasps kept per detection (Algorithm 2)."""
 CONFIDENT_DETECTION = 0.85
-"""Below this detection score, a grasp is used only if the grasp network's pixel class agrees with the box's
-(measured, seed 1, 40 objects: sort accuracy 87.5 % at 0.7, 95.7 % at 0.85; recovery 84 % and 88 %)."""
+"""Below this detection score, a grasp is used only if the grasp network's class of the box (the mean class
+probability over its object pixels) agrees with the detector's
+(chosen on seed 1, 40 objects, with the class at the grasp centre as the check: sort accuracy 87.5 % at
+0.7, 95.7 % at 0.85; recovery 84 % and 88 %. The box's class then replaced the centre's: on seed 3, sort
+accuracy 81 % -> 88 %, recovery 59 % -> 64 %)."""
 TAU = 0.1
 """Quality threshold of Algorithm 2 in the cell: the depth fit below rejects the grasps that would fail."""
 MAX_ARM_FRACTION_OF_BOX = 0.05
@@ -218,8 +221,10 @@ class NetworkPlanner:
         objects = object_mask(obs.depth_m, self._background(cell))
         foreground, _ = crop_and_resize(objects.astype(np.float32), center_uv=(cu, cv), crop_px=crop_px,
                                         out_px=self.net.config.input_px)
+        on_object = np.nan_to_num(foreground) > 0.5
         object_grasps = grasps_in_detections(maps, net_in.transform, wanted, top_k=self.top_k, tau=self.tau,
-                                             allowed=np.nan_to_num(foreground) > 0.5)
+                                             allowed=on_object)
+        box_classes = _box_classes(raw["class_logits"][0], wanted, net_in.transform, on_object)
         belt_z = cell.layout.top_z_m
         max_width = MAX_OPENING_M - WIDTH_MARGIN_M
         grasps_of: dict[int, list[WorldGrasp]] = {}
@@ -255,7 +260,7 @@ class NetworkPlanner:
                                       jaw_px=PAD_WIDTH_M * obs.intrinsics.fx_px / z_fit)
             category = CATEGORIES[rect.category - 1]
             score = float(wanted[og.detection_index].score)
-            if score < CONFIDENT_DETECTION and og.pixel_category != rect.category:
+            if score < CONFIDENT_DETECTION and box_classes[og.detection_index] != rect.category:
                 # The two stages disagree on an object the detector is unsure of: better to look again
                 # as it comes closer than to drop it into the wrong bin.
                 self.rejections["unsure class"] = self.rejections.get("unsure class", 0) + 1
@@ -412,6 +417,21 @@ def _centre_on_top(top_m: np.ndarray, axis_uv: np.ndarray, across_uv: np.ndarray
     centre = top_m.copy()
     centre[:2] += 0.5 * (a_lo + a_hi) * closing + 0.5 * (b_lo + b_hi) * jaw
     return centre, float(a_hi - a_lo)
+
+
+def _box_classes(class_logits: np.ndarray, detections: list, transform, on_object: np.ndarray) -> list[int]:
+    """The grasp network's class of each detection: the object class (1..13) of highest mean probability
+    over the box's object pixels (0 when the box has none in the crop)."""
+    from perception.algorithm2 import box_mask
+
+    z = class_logits - class_logits.max(axis=0, keepdims=True)
+    prob = np.exp(z)
+    prob /= prob.sum(axis=0, keepdims=True)
+    out = []
+    for det in detections:
+        mask = box_mask(det.box_xyxy_px, transform, on_object.shape[0]) & on_object
+        out.append(int(prob[1:, mask].mean(axis=1).argmax()) + 1 if mask.any() else 0)
+    return out
 
 
 def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
