@@ -108,7 +108,7 @@ class NetworkPlanner:
         self.memory = ObjectMemory()
         """Class votes of the objects seen in recent looks."""
         self.rejections: dict[str, int] = {}
-        """Decoded grasps the depth fit turned down so far, by reason."""
+        """Decoded grasps turned down so far, by reason (the depth fit's and the class check's)."""
 
     # --- calibration ----------------------------------------------------------------------------
     def calibrate(self, cell: "Cell") -> None:
