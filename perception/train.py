@@ -10,7 +10,7 @@ of Eq. 9 (`perception.losses`), training augmentation on the training part only.
 steps the model is scored on the validation part with the rectangle metric (no augmentation); the best
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
-OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.model_card.md.
+OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.md.
 
 The same command with the same seed gives the same weights (batch order, augmentation and
 initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count).
@@ -24,7 +24,6 @@ import math
 import platform
 import re
 import shlex
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -35,6 +34,7 @@ from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from perception import fast_path
+from perception.training_run import dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
 from perception.experiment_data import dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
@@ -172,12 +172,6 @@ def model_card(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-def dataset_seed(root: Path) -> int | None:
-    try:
-        return int(json.loads((root / "dataset_card.json").read_text())["config"]["seed"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
-
 
 def train(args: argparse.Namespace) -> dict:
     if args.threads:
@@ -302,16 +296,10 @@ def train(args: argparse.Namespace) -> dict:
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    (out / "history.json").write_text(json.dumps(state["history"]))
     plot_curves(state["history"], state["validations"], out / "training_curves.png",
                 f"{args.model}: {state['step']} steps, batch {args.batch_size}")
-    card = model_card(metrics)
-    (out / "MODEL_CARD.md").write_text(card)
-    if args.weights_out is not None:
-        args.weights_out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(out / "best.pt", args.weights_out)
-        args.weights_out.with_name(args.weights_out.stem + ".model_card.md").write_text(card)
+    write_run_outputs(out, metrics=metrics, history=state["history"], card=model_card(metrics),
+                      weights_out=args.weights_out)
     return metrics
 
 

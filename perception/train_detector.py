@@ -11,7 +11,7 @@ to lr / 100, gradient-norm clip 10, an exponential moving average (EMA) of the w
 what is validated and saved). Loss: `perception.detection.loss`. Every --val-every steps and at the end the
 EMA is scored on val (mAP50, mAP50-95); the best by YOLOv5's fitness 0.1 mAP50 + 0.9 mAP50-95 is OUT/best.pt.
 OUT/last.pt holds the optimiser, EMA and random state for `--resume`. At the end: OUT/metrics.json,
-OUT/training_curves.png, OUT/MODEL_CARD.md; --weights-out copies best.pt there with NAME.model_card.md beside it.
+OUT/training_curves.png, OUT/MODEL_CARD.md; --weights-out copies best.pt there with NAME.md (its model card) beside it.
 
 Ignore rule: objects with visible_px < --min-visible-px (default 400 camera pixels) are neither targets nor
 background in training, and neither misses nor false positives in evaluation.
@@ -26,7 +26,6 @@ import json
 import math
 import platform
 import shlex
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -43,6 +42,7 @@ from perception.detection.evaluation import evaluate_detector_on
 from perception.detection.loss import DetectionLoss
 from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import save_detector
+from perception.training_run import dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
 from perception.weights_io import WeightsError
@@ -153,12 +153,6 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
-
-def dataset_seed(root: Path) -> int | None:
-    try:
-        return int(json.loads((root / "dataset_card.json").read_text())["config"]["seed"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
 
 
 def model_card(metrics: dict) -> str:
@@ -326,16 +320,10 @@ def train(args: argparse.Namespace) -> dict:
         "date": time.strftime("%Y-%m-%d"), "commands": state["commands"], "best": state["best"],
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
-    (out / "history.json").write_text(json.dumps(state["history"]))
     plot_curves(state["history"], state["validations"], out / "training_curves.png",
                 f"detector: {state['step']} steps, batch {args.batch}")
-    card = model_card(metrics)
-    (out / "MODEL_CARD.md").write_text(card)
-    if args.weights_out is not None:
-        args.weights_out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(out / "best.pt", args.weights_out)
-        args.weights_out.with_name(args.weights_out.stem + ".model_card.md").write_text(card)
+    write_run_outputs(out, metrics=metrics, history=state["history"], card=model_card(metrics),
+                      weights_out=args.weights_out)
     return metrics
 
 

@@ -1,0 +1,23 @@
+"""A training run's outputs: the shipped weights get their model card beside them."""
+
+import json
+
+from perception.training_run import dataset_seed, model_card_path, write_run_outputs
+
+
+def test_weights_out_gets_the_weights_and_the_card_beside_them(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "best.pt").write_bytes(b"weights")
+    shipped = tmp_path / "weights" / "net.pt"
+    write_run_outputs(run, metrics={"steps": 3}, history=[{"step": 1}], card="# card\n", weights_out=shipped)
+    assert shipped.read_bytes() == b"weights"
+    assert model_card_path(shipped) == tmp_path / "weights" / "net.md"
+    assert model_card_path(shipped).read_text() == "# card\n" == (run / "MODEL_CARD.md").read_text()
+    assert json.loads((run / "metrics.json").read_text()) == {"steps": 3}
+
+
+def test_the_dataset_seed_comes_from_its_card(tmp_path):
+    assert dataset_seed(tmp_path) is None
+    (tmp_path / "dataset_card.json").write_text(json.dumps({"config": {"seed": 7}}))
+    assert dataset_seed(tmp_path) == 7
