@@ -41,10 +41,15 @@ def config_from_args(args: argparse.Namespace) -> CellConfig:
     cfg.camera.depth_noise_std_m = args.depth_noise
     cfg.camera.missing_depth_fraction = args.missing_depth
     if args.no_randomize:
-        r = cfg.randomization
-        r.lighting = r.belt_appearance = r.object_appearance = False
-        r.camera_jitter_m = 0.0
+        keep_nominal_appearance(cfg)
     return cfg.validate()
+
+
+def keep_nominal_appearance(cfg: CellConfig) -> None:
+    """Switch off every appearance randomisation: nominal lighting, colours and camera pose."""
+    r = cfg.randomization
+    r.lighting = r.belt_appearance = r.object_appearance = False
+    r.camera_jitter_m = 0.0
 
 
 @contextmanager

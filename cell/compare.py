@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 import cell  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
 from cell.api import run_episode
-from cell.cli import user_errors
+from cell.cli import keep_nominal_appearance, user_errors
 from cell.config import CellConfig
 from cell.episode import EpisodeConfig
 from cell.exceptions import ConfigError
@@ -106,16 +106,12 @@ def main(argv: list[str] | None = None) -> int:
             cfg.camera.depth_noise_std_m = args.depth_noise
             cfg.camera.missing_depth_fraction = args.missing_depth
             if args.no_randomize:
-                r = cfg.randomization
-                r.lighting = r.belt_appearance = r.object_appearance = False
-                r.camera_jitter_m = 0.0
+                keep_nominal_appearance(cfg)
             cfg.validate()
-            summary = run_episode(cfg, EpisodeConfig(planner=planner, objects=args.objects, targets=targets),
-                                  out_dir=out / f"{planner}_s{seed}")
-            d = json.loads((out / f"{planner}_s{seed}" / "summary.json").read_text())
+            d = run_episode(cfg, EpisodeConfig(planner=planner, objects=args.objects, targets=targets),
+                            out_dir=out / f"{planner}_s{seed}").to_dict()
             results.setdefault(planner, []).append(d)
             rows.append((planner, str(seed), d))
-            del summary
         for planner in planners:
             rows.append((planner, "all", pooled(results[planner])))
     text = table(rows)

@@ -142,11 +142,9 @@ class NetworkPlanner:
         voted = self.memory.update(points, [d.category for d in detections], [d.score for d in detections],
                                    time_s=obs.time_s, belt_velocity_mps=np.array([cell.belt_speed_mps, 0.0, 0.0]))
         out = []
-        for det, p, c in zip(detections, points, voted):
-            score = float(det.score)
-            if p is not None and c != det.category:  # the votes overrule this look: their share is the score
-                obj = min(self.memory.objects, key=lambda o: float(np.linalg.norm(o.position_m[:2] - p[:2])))
-                score *= obj.scores[c] / sum(obj.scores.values())
+        for det, (c, share) in zip(detections, voted):
+            # Where the votes overrule this look's class, its score counts only by the votes' share.
+            score = float(det.score) * (share if c != det.category else 1.0)
             out.append(Detection(det.box_xyxy_px, int(c), score))
         return out
 

@@ -44,8 +44,9 @@ class ObjectMemory:
         self.objects.clear()
 
     def update(self, points_m: list[np.ndarray | None], categories: list[int], scores: list[float], *,
-               time_s: float, belt_velocity_mps: np.ndarray) -> list[int]:
-        """Add one look's detections (world points, None where unknown); the voted class of each."""
+               time_s: float, belt_velocity_mps: np.ndarray) -> list[tuple[int, float]]:
+        """Add one look's detections (world points, None where unknown); for each, the voted class and the
+        share of its object's votes that class has (1 when every look agreed)."""
         v = np.asarray(belt_velocity_mps, float)
         self.objects = [o for o in self.objects if time_s - o.time_s <= FORGET_AFTER_S]
         predicted = [o.predicted_m(time_s, v)[:2] for o in self.objects]
@@ -53,7 +54,7 @@ class ObjectMemory:
         voted = []
         for p, c, s in zip(points_m, categories, scores):
             if p is None:
-                voted.append(int(c))
+                voted.append((int(c), 1.0))
                 continue
             best, best_d = None, MATCH_RADIUS_M
             for i, q in enumerate(predicted):
@@ -69,5 +70,5 @@ class ObjectMemory:
             obj = self.objects[best]
             obj.position_m, obj.time_s = np.asarray(p, float), time_s
             obj.scores[int(c)] = obj.scores.get(int(c), 0.0) + float(s)
-            voted.append(obj.category)
+            voted.append((obj.category, obj.scores[obj.category] / sum(obj.scores.values())))
         return voted
