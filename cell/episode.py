@@ -28,7 +28,6 @@ from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad
 
 HOLD_CHECK_AFTER_LIFT_S = 0.5
 BIN_CHECK_AFTER_RELEASE_S = 0.6
-REPLAN_PERIOD_S = 0.1
 PREGRASP_HEIGHT_M = 0.07
 """The descent starts at least this far above the grasp point..."""
 PREGRASP_CLEARANCE_ABOVE_TOP_M = 0.04
@@ -133,8 +132,7 @@ class Episode:
                               f"valid: {', '.join(CATEGORIES)}")
         self.executor = PickExecutor(cell.model, cell.data, cell.robot, T_world_base=cell.T_world_base)
         check_bins_reachable(cell)
-        if hasattr(planner, "calibrate"):
-            planner.calibrate(cell)  # a camera planner records the empty belt before the first object comes
+        planner.calibrate(cell)  # a camera planner records the empty belt before the first object comes
         self.summary = EpisodeSummary(planner=planner.name, seed=cell.config.seed, targets=list(self.targets),
                                       conveyor_speed_mps=cell.belt_speed_mps)
         self.state = EpisodeState()
@@ -232,7 +230,7 @@ class Episode:
                 self.state.done_ids.add(g.object_id)
             self.summary.attempts += 1
             return
-        self._next_plan_s = cell.time_s + getattr(self.planner, "replan_period_s", REPLAN_PERIOD_S)
+        self._next_plan_s = cell.time_s + self.planner.replan_period_s
 
     def _clear_hooked_objects(self) -> None:
         """Between picks nothing should touch the hand. An object hooked on a finger (a tub or a tape

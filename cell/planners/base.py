@@ -51,6 +51,12 @@ class PlanOutput:
 
 class Planner(Protocol):
     name: str
+    replan_period_s: float
+    """Simulated seconds between planning calls while the arm waits for something to pick."""
+
+    def calibrate(self, cell: "Cell") -> None:
+        """Called once by the episode before the first object enters the belt (the view is empty)."""
+        ...
 
     def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
         """Grasps on objects of the `targets` categories as the cell is now (its simulated time)."""

@@ -111,6 +111,10 @@ class OraclePlanner:
     """Grasps from ground truth: knows every object's pose and shape exactly."""
 
     name = "oracle"
+    replan_period_s = 0.1
+
+    def calibrate(self, cell: "Cell") -> None:
+        """Ground truth needs no calibration."""
 
     def plan(self, cell: "Cell", *, targets: tuple[str, ...]) -> PlanOutput:
         t0 = time.perf_counter()
