@@ -317,11 +317,14 @@ class StationarySegment:
 
 
 # --- planning ------------------------------------------------------------------------------------------------
-def _axial_profile(dz_m: float, limits: AxialLimits, v_scale: float, a_scale: float) -> ruckig.Trajectory:
+def _axial_profile(dz_m: float, limits: AxialLimits, v_scale: float, a_scale: float,
+                   end_speed_mps: float = 0.0) -> ruckig.Trajectory:
     otg, inp, traj = ruckig.Ruckig(1), ruckig.InputParameter(1), ruckig.Trajectory(1)
+    v_max = limits.velocity_mps * v_scale
+    v_end = float(np.sign(dz_m)) * min(end_speed_mps, v_max)
     inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [0.0], [0.0]
-    inp.target_position, inp.target_velocity, inp.target_acceleration = [float(dz_m)], [0.0], [0.0]
-    inp.max_velocity = [limits.velocity_mps * v_scale]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [float(dz_m)], [v_end], [0.0]
+    inp.max_velocity = [v_max]
     inp.max_acceleration = [limits.acceleration_mps2 * a_scale]
     inp.max_jerk = [limits.jerk_mps3 * a_scale**1.5]
     result = otg.calculate(inp, traj)
@@ -375,6 +378,7 @@ def _belt_frame_motion(
     limits: AxialLimits,
     joint_limits: JointLimits,
     sample_period_s: float,
+    end_speed_mps: float = 0.0,
 ) -> BeltFrameSegment:
     T = as_transform(T_world_base)
     q0 = joint_vector(q_start, name="q_start")
@@ -384,6 +388,8 @@ def _belt_frame_motion(
         raise ValueError(f"dz_m must be finite, got {dz_m!r}")
     if not sample_period_s > 0.0:
         raise ValueError(f"sample_period_s must be positive, got {sample_period_s!r}")
+    if not (np.isfinite(end_speed_mps) and end_speed_mps >= 0.0):
+        raise ValueError(f"end_speed_mps must be finite and >= 0, got {end_speed_mps!r}")
     tracker = _tracker(ik.arm)
     p0_world, R_world = _check_start(q0, p_req, float(yaw_rad), T, tracker)
     R_bw = T[:3, :3].T
@@ -394,7 +400,7 @@ def _belt_frame_motion(
     v_scale = a_scale = 1.0
     for _ in range(_MAX_RESCALES + 1):
         if duration_s is None:
-            profile = _axial_profile(dz_m, limits, v_scale, a_scale) if dz_m != 0.0 else None
+            profile = _axial_profile(dz_m, limits, v_scale, a_scale, end_speed_mps) if dz_m != 0.0 else None
             total = float(profile.duration) if profile is not None else 0.0
         else:
             profile, total = None, float(duration_s)
@@ -405,7 +411,7 @@ def _belt_frame_motion(
             for i, t in enumerate(times):
                 pos, vel, acc = profile.at_time(float(t))
                 s[i] = pos[0], vel[0], acc[0]
-            s[-1] = dz_m, 0.0, 0.0
+            s[-1] = dz_m, s[-1, 1], 0.0  # exact end position (the end speed is the profile's)
         q = np.empty((m, q0.size))
         qd = np.empty_like(q)
         qdd = np.empty_like(q)
@@ -463,11 +469,14 @@ def belt_frame_line(
     limits: AxialLimits = DEFAULT_AXIAL_LIMITS,
     joint_limits: JointLimits = DEFAULT_JOINT_LIMITS,
     sample_period_s: float = SAMPLE_PERIOD_S,
+    end_speed_mps: float = 0.0,
 ) -> BeltFrameSegment:
     """Straight vertical TCP move by ``dz_m`` (signed, m; negative = down) in the frame riding the belt.
 
-    ``p_tcp(t) = p_start + belt_velocity * t + (0, 0, s(t))`` with ``s`` a rest-to-rest ruckig profile
-    from 0 to ``dz_m`` under ``limits``; the TCP rotation stays that of ``q_start``. If the joints would
+    ``p_tcp(t) = p_start + belt_velocity * t + (0, 0, s(t))`` with ``s`` a ruckig profile from rest at 0
+    to ``dz_m`` under ``limits``, arriving at rest or, with ``end_speed_mps``, still moving on along the
+    line at that speed (so that the next segment need not start from a stop); the TCP rotation stays that
+    of ``q_start``. If the joints would
     exceed ``joint_limits``' velocities or accelerations, the axial profile is slowed down (axial
     velocity, or acceleration by ``k`` and jerk by ``k^1.5``) until they do not.
 
@@ -483,6 +492,7 @@ def belt_frame_line(
         limits: Axial velocity/acceleration/jerk limits.
         joint_limits: Joint velocity and acceleration limits the samples must keep (by re-timing).
         sample_period_s: Sample period (s); keep it at the physics step.
+        end_speed_mps: Axial speed at the end (m/s, >= 0, at most the axial velocity limit), along ``dz_m``.
 
     Raises:
         IKFailedError: a sample is out of reach or beyond a joint limit (``reason`` says which).
@@ -492,7 +502,7 @@ def belt_frame_line(
     return _belt_frame_motion(ik=ik, q_start=q_start, p_start_world=p_start_world, yaw_rad=yaw_rad, dz_m=dz_m,
                               duration_s=None, belt_velocity_mps=belt_velocity_mps,
                               T_world_base=as_transform(T_world_base), limits=limits, joint_limits=joint_limits,
-                              sample_period_s=sample_period_s)
+                              sample_period_s=sample_period_s, end_speed_mps=end_speed_mps)
 
 
 def belt_frame_hold(

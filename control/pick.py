@@ -59,6 +59,9 @@ from robots import CLOSE_RAMP_MPS, FINGER_CTRL_MAX_M, MAX_OPENING_M, RobotNames,
 DESCENT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_mps2=6.0, jerk_mps3=120.0)
 #: Lift with the object (m/s, m/s^2, m/s^3): the 5 m/s^2 under which friction grasps were verified (10 cm in 0.34 s).
 LIFT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_mps2=5.0, jerk_mps3=100.0)
+#: Upward TCP speed (m/s) at the end of the lift: the transport swing takes over from a rising TCP instead
+#: of from a stop, which saves the lift's braking (a rise of about 1 cm more before the swing turns it).
+LIFT_END_SPEED_MPS: Final[float] = 0.4
 #: Joint limits on the belt-frame lines: the ruckig velocity limit, but 4x its acceleration. A vertical TCP
 #: line close to the base needs wrist 1 to turn about 3x faster than the TCP's lever suggests; the light
 #: wrist joints can, and the 6 rad/s^2 of the big joint moves would stretch each 10 cm line to 0.6 s.
@@ -296,11 +299,38 @@ class PickExecutor:
     # --- planning -------------------------------------------------------------------------------------------
     def _exact_ik(self, p_world: NDArray[np.float64], yaw: float, q_start: NDArray[np.float64], *, stage: str,
                   when: str) -> tuple[NDArray[np.float64], float]:
+        """Exact top-down IK warm-started from ``q_start``; if that fails, from ``q_start`` turned about the
+        base joint to face the target (a local solver warm-started half a turn away, e.g. for a bin behind
+        the base, runs into the elbow's limit)."""
         try:
             return solve_top_down_exact(self.ik, position_m=p_world, yaw_rad=yaw, q_start_rad=q_start,
                                         T_world_base=self.T_world_base)
         except IKFailedError as error:
+            q_facing = self._facing(q_start, p_world)
+            if q_facing is not None:
+                try:
+                    return solve_top_down_exact(self.ik, position_m=p_world, yaw_rad=yaw, q_start_rad=q_facing,
+                                                T_world_base=self.T_world_base)
+                except IKFailedError:
+                    pass
             raise self._unreachable(stage, p_world, when, error) from None
+
+    def _facing(self, q: NDArray[np.float64], p_world: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """``q`` with the base joint turned (the shorter way, inside its range) so that the TCP's bearing
+        about the base axis is that of ``p_world``; None if it already faces it or cannot turn."""
+        T_base_world = invert_transform(self.T_world_base)
+        p_tcp = T_base_world[:3, :3] @ self._tcp_world(q)[:3, 3] + T_base_world[:3, 3]
+        p_target = T_base_world[:3, :3] @ np.asarray(p_world, dtype=float) + T_base_world[:3, 3]
+        turn = float(np.arctan2(p_target[1], p_target[0]) - np.arctan2(p_tcp[1], p_tcp[0]))
+        turn = (turn + np.pi) % (2 * np.pi) - np.pi
+        lim = self.joint_limits
+        lo, hi = (-np.inf, np.inf) if lim.position_min_rad is None else (lim.position_min_rad[0], lim.position_max_rad[0])
+        for base in (q[0] + turn, q[0] + turn - np.sign(turn) * 2 * np.pi):
+            if abs(turn) > 1e-3 and lo <= base <= hi:
+                q_facing = np.array(q, dtype=float)
+                q_facing[0] = base
+                return q_facing
+        return None
 
     def _unreachable(self, stage: str, p_world: NDArray[np.float64], when: str, error: Exception) -> PickPlanningError:
         T_base_world = invert_transform(self.T_world_base)
@@ -317,6 +347,7 @@ class PickExecutor:
     def _line(
         self, *, stage: str, v: NDArray[np.float64], q_start: NDArray[np.float64], p_start: NDArray[np.float64],
         yaw: float, dz: float, duration: float | None = None, limits: AxialLimits | None = None,
+        end_speed_mps: float = 0.0,
     ) -> BeltFrameSegment:
         """A belt-frame line (``duration`` None) or hold; IK and speed failures become "unreachable"."""
         try:
@@ -324,7 +355,7 @@ class PickExecutor:
                 assert limits is not None
                 return belt_frame_line(ik=self.ik, q_start=q_start, p_start_world=p_start, yaw_rad=yaw, dz_m=dz,
                                        belt_velocity_mps=v, T_world_base=self.T_world_base, limits=limits,
-                                       joint_limits=LINE_JOINT_LIMITS)
+                                       joint_limits=LINE_JOINT_LIMITS, end_speed_mps=end_speed_mps)
             return belt_frame_hold(ik=self.ik, q_start=q_start, p_start_world=p_start, yaw_rad=yaw,
                                    duration_s=duration, belt_velocity_mps=v, T_world_base=self.T_world_base,
                                    joint_limits=LINE_JOINT_LIMITS)
@@ -538,7 +569,7 @@ class PickExecutor:
     ) -> tuple[BeltFrameSegment, list[JointSegment], NDArray[np.float64], NDArray[np.float64] | None]:
         q_closed, p_closed = close.end_state[0], close.p_tcp_world_m[-1]
         lift = self._line(stage="lift", v=request.belt_velocity_mps, q_start=q_closed, p_start=p_closed, yaw=yaw,
-                          dz=request.lift_height_m, limits=LIFT_LIMITS)
+                          dz=request.lift_height_m, limits=LIFT_LIMITS, end_speed_mps=LIFT_END_SPEED_MPS)
         if fixed is not None:
             return lift, self._transport(request, lift, *fixed), fixed[0], fixed[1]
         drop = request.drop_position_m
