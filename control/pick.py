@@ -60,7 +60,8 @@ DESCENT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_
 #: Lift with the object (m/s, m/s^2, m/s^3): the 5 m/s^2 under which friction grasps were verified (10 cm in 0.34 s).
 LIFT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_mps2=5.0, jerk_mps3=100.0)
 #: Upward TCP speed (m/s) at the end of the lift: the transport swing takes over from a rising TCP instead
-#: of from a stop, which saves the lift's braking (a rise of about 1 cm more before the swing turns it).
+#: of from a stop, which saves the lift's braking; the swing then rises about 2 cm further (measured over
+#: 30 picks: a median of 3.1 cm above the lift's end, 0.9 cm from a stop).
 LIFT_END_SPEED_MPS: Final[float] = 0.4
 #: Joint limits on the belt-frame lines: the ruckig velocity limit, but 4x its acceleration. A vertical TCP
 #: line close to the base needs wrist 1 to turn about 3x faster than the TCP's lever suggests; the light
