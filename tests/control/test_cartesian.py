@@ -46,6 +46,22 @@ def test_a_belt_frame_line_stays_on_the_vertical_axis_that_rides_the_belt_within
     assert np.linalg.norm(v_end - BELT_VELOCITY_MPS) < 1e-6  # at rest in the belt frame
 
 
+def test_a_line_with_an_end_speed_arrives_exactly_at_its_end_still_moving_along_the_axis(ik, full_robot):
+    p0 = np.array([-0.2, 0.0, 0.80])
+    q0, yaw = solve_top_down_exact(ik, position_m=p0, yaw_rad=0.4, q_start_rad=robots.HOME_Q_RAD,
+                                   T_world_base=CELL_T_WORLD_BASE)
+    kwargs = dict(ik=ik, q_start=q0, p_start_world=p0, yaw_rad=yaw, dz_m=0.1, belt_velocity_mps=BELT_VELOCITY_MPS,
+                  T_world_base=CELL_T_WORLD_BASE)
+    to_rest = belt_frame_line(**kwargs)
+    moving_on = belt_frame_line(**kwargs, end_speed_mps=0.4)
+    assert moving_on.duration_s < to_rest.duration_s - 0.03  # no braking at the end
+    p_end, _, v_end = full_robot.tcp_world(*moving_on.end_state[:2])
+    assert np.linalg.norm(p_end - (p0 + BELT_VELOCITY_MPS * moving_on.duration_s + [0, 0, 0.1])) < 1e-6
+    assert np.linalg.norm(v_end - (BELT_VELOCITY_MPS + [0, 0, 0.4])) < 1e-4
+    with pytest.raises(ValueError, match="end_speed_mps"):
+        belt_frame_line(**kwargs, end_speed_mps=-0.1)
+
+
 def test_a_ruckig_segment_that_arrives_riding_the_belt_joins_the_line_in_position_velocity_and_acceleration(ik):
     p0 = np.array([-0.15, 0.05, 0.88])
     q0, yaw = solve_top_down_exact(ik, position_m=p0, yaw_rad=0.3, q_start_rad=robots.HOME_Q_RAD,

@@ -256,6 +256,30 @@ def test_a_drop_point_out_of_reach_is_refused_as_unreachable_at_the_drop(ik):
     assert info.value.reason == "unreachable" and info.value.stage == "drop"
 
 
+def test_a_bin_behind_the_base_is_reached_by_turning_the_arm_to_face_it_when_the_plain_warm_start_fails(
+        ik, monkeypatch):
+    behind_base = np.array([0.0, -0.98, 0.85])  # the cell's glass bin, 0.53 m behind the base
+    reject_bin = np.array([0.42, -0.72, 0.85])
+
+    def second_pick() -> PickPlan:
+        executor, data = _idle_executor(ik)
+        first = executor.plan(PickRequest(grasp_position_m=np.array([-0.2, 0.0, 0.8]), yaw_rad=0.5, opening_m=0.08,
+                                          reference_time_s=0.0, belt_velocity_mps=BELT_VELOCITY_MPS,
+                                          drop_position_m=reject_bin), now_s=data.time)
+        executor.start(first)
+        data.time = first.t_end  # the arm rests above the reject bin
+        return executor.plan(PickRequest(grasp_position_m=np.array([-0.1, -0.1, 0.8]), yaw_rad=0.0, opening_m=0.08,
+                                         reference_time_s=data.time, belt_velocity_mps=BELT_VELOCITY_MPS,
+                                         drop_position_m=behind_base), now_s=data.time)
+
+    plan = second_pick()
+    assert plan.t_end > plan.t_drop > plan.t_lifted
+    monkeypatch.setattr(PickExecutor, "_facing", lambda self, q, p: None)  # only the plain warm start
+    with pytest.raises(PickPlanningError) as info:
+        second_pick()
+    assert info.value.stage == "drop"
+
+
 def test_a_pick_from_a_low_drop_point_rises_straight_up_before_it_swings_over_the_belt(ik, full_robot):
     executor, data = _idle_executor(ik)
     first = executor.plan(_request([-0.2, 0.0, 0.78], drop=LOW_DROP_M), now_s=data.time)
