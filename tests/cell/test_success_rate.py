@@ -12,6 +12,7 @@ when a better detector is shipped.
 import pytest
 
 from cell.api import CellConfig, EpisodeConfig, run_episode
+from cell.waste import CATEGORIES
 
 pytestmark = pytest.mark.success_rate
 
@@ -19,12 +20,13 @@ GRASP_SUCCESS_TARGET = 0.90
 SORT_ACCURACY_FLOOR = 0.75
 
 
-def _episode(seed: int, *, objects: int = 20, depth_noise_m: float = 0.0, missing_depth: float = 0.0):
+def _episode(seed: int, *, objects: int = 20, depth_noise_m: float = 0.0, missing_depth: float = 0.0,
+             targets: tuple[str, ...] | None = None):
     cfg = CellConfig(seed=seed)
     cfg.conveyor.speed_mps = 0.1
     cfg.camera.depth_noise_std_m = depth_noise_m
     cfg.camera.missing_depth_fraction = missing_depth
-    return run_episode(cfg, EpisodeConfig(planner="cegrnet", objects=objects))
+    return run_episode(cfg, EpisodeConfig(planner="cegrnet", objects=objects, targets=targets))
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -37,7 +39,8 @@ def test_the_cell_grasps_and_sorts_waste_it_sees_with_its_own_camera(seed):
 
 
 def test_grasping_survives_depth_noise_missing_depth_and_randomised_lighting():
-    # Lighting, belt and object colours and the camera pose are randomised from the seed by default.
-    s = _episode(2, depth_noise_m=0.002, missing_depth=0.02)
+    # Lighting, belt and object colours and the camera pose are randomised from the seed by default. Every
+    # category is a target, so that grasp success is measured on more picks than the recyclables give.
+    s = _episode(2, depth_noise_m=0.002, missing_depth=0.02, targets=CATEGORIES)
     assert s.attempts >= 6, f"only {s.attempts} attempts: {dict(s.failures)}"
     assert s.grasp_success_rate >= GRASP_SUCCESS_TARGET, s.table()
