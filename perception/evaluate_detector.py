@@ -28,7 +28,7 @@ from perception.detection.evaluation import evaluate_detector_on, time_detect
 from perception.detection.metrics import format_table
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
-from perception.formats.image_files import read_rgb_png
+from perception.formats.image_files import read_depth_tiff, read_rgb_png
 
 SPLITS = {"image": ["test_image"], "object": ["test_object"], "all": ["test_image", "test_object"]}
 CARD_MARK = "<!-- evaluate_detector -->"
@@ -96,11 +96,13 @@ def evaluate(args: argparse.Namespace) -> dict:
                      "parts": {}}
     for part in SPLITS[args.split]:
         cache = load_scene_cache([dirs[i] for i in parts[part]], input_wh=(cfg.input_width_px, cfg.input_height_px),
-                                 min_visible_px=cfg.min_visible_px, what=part, progress=not args.quiet)
+                                 min_visible_px=cfg.min_visible_px, height_channel=cfg.height_channel, what=part,
+                                 progress=not args.quiet)
         results["parts"][part] = evaluate_detector_on(detector, cache, progress=not args.quiet,
                                                       score_threshold=args.score_threshold)
     if args.timing_frames > 0:
-        frames = [read_rgb_png(dirs[i] / "rgb.png") for i in parts[SPLITS[args.split][0]][: args.timing_frames]]
+        frames = [(read_rgb_png(dirs[i] / "rgb.png"), read_depth_tiff(dirs[i] / "depth.tiff") if cfg.height_channel
+                   else None) for i in parts[SPLITS[args.split][0]][: args.timing_frames]]
         precisions = [detector.precision] + (["fp32"] if detector.precision == "fast" else [])
         results["timing"] = {}
         for prec in precisions:

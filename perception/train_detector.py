@@ -41,7 +41,7 @@ from perception.detection.detector import Detector
 from perception.detection.evaluation import evaluate_detector_on
 from perception.detection.loss import DetectionLoss
 from perception.detection.model import YoloDetector, count_parameters
-from perception.detection.weights import save_detector
+from perception.detection.weights import load_detector, save_detector
 from perception.training_run import dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
@@ -69,6 +69,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--input-height", type=int, default=DetectorConfig.input_height_px, help="network input height px (default: 256)")
     p.add_argument("--min-visible-px", type=int, default=MIN_VISIBLE_PX,
                    help=f"objects with fewer visible camera pixels are ignored (default: {MIN_VISIBLE_PX})")
+    p.add_argument("--height-channel", action="store_true",
+                   help="a fourth input channel: the height above the belt from depth.tiff")
+    p.add_argument("--init-from", type=Path, default=None, metavar="WEIGHTS",
+                   help="start from these detector weights (same architecture; an RGB detector's weights start a "
+                        "--height-channel one, the height channel's stem weights at zero)")
     p.add_argument("--no-augment", action="store_true", help="train without augmentation")
     p.add_argument("--max-train-scenes", type=int, default=None, help="use at most N training scenes (smoke runs)")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
@@ -159,7 +164,8 @@ def model_card(metrics: dict) -> str:
     best = metrics["best"] or {}
     s = metrics["split_sizes"]
     lines = [
-        "# Detector weights (YOLOv5-style, trained from scratch)", "",
+        "# Detector weights (YOLOv5-style, trained from scratch)" if not metrics.get("init_from") else
+        f"# Detector weights (YOLOv5-style, started from `{metrics['init_from']}`)", "",
         "Trained by this project's own commands. The data:", "", "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
         f"--seed {metrics['dataset_seed']}", "```", "", "The training:", "", "```bash", *metrics["commands"], "```", "",
@@ -167,7 +173,9 @@ def model_card(metrics: dict) -> str:
         f"| architecture | YOLOv5-style (6x6/2 stem, C3, SPPF, FPN+PAN, anchor heads at strides 8/16/32), width "
         f"{metrics['config']['width']}, depth {metrics['config']['depth']}, {metrics['parameters']:,} parameters |",
         f"| input | {metrics['config']['input_width_px']}x{metrics['config']['input_height_px']} "
-        "(camera image scaled to fit, padded right/bottom with grey 114; 640x480 -> scale 0.5) |",
+        "(camera image scaled to fit, padded right/bottom with grey 114; 640x480 -> scale 0.5)"
+        + ("; RGB + height above the belt from the depth image (0.3 m = 255)" if metrics["config"].get("height_channel")
+           else "; RGB") + " |",
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
         f"| split (seed {metrics['split_seed']}) | train {s['train']}, val {s['val']}, test image-wise "
         f"{s['test_image']}, test object-wise {s['test_object']} (only train used for training, val for selection) |",
@@ -186,6 +194,31 @@ def model_card(metrics: dict) -> str:
         "", "Test-split figures: `python -m perception.evaluate_detector ... --card` adds them below.", "",
     ]
     return "\n".join(lines)
+
+
+def init_from_weights(model: YoloDetector, path: Path) -> None:
+    """Copy the weights of the detector file `path` into `model` (WeightsError unless the architectures match).
+
+    The one difference allowed is the height channel: an RGB detector's stem starts a `height_channel`
+    model with the height channel's weights at zero, so the new model begins as the RGB one.
+    """
+    source, _ = load_detector(path)
+    a, b = source.config.to_dict(), model.config.to_dict()
+    a.pop("height_channel"), b.pop("height_channel")
+    if a != b:
+        diff = sorted(k for k in a if a[k] != b.get(k))
+        raise WeightsError(f"{path}: another detector architecture ({', '.join(diff)} differ); use the same "
+                           "--width, --depth and input size as the run that made it")
+    own = model.state_dict()
+    for key, value in source.state_dict().items():
+        target = own[key]
+        if value.shape == target.shape:
+            target.copy_(value)
+        elif key == "stem.conv.weight" and value.shape[1] == 3 and target.shape[1] == 4:
+            target.zero_()
+            target[:, :3].copy_(value)
+        else:
+            raise WeightsError(f"{path}: {key} has shape {tuple(value.shape)}, the model needs {tuple(target.shape)}")
 
 
 def _validate(ema_model: YoloDetector, val_cache, precision: str, step: int) -> dict:
@@ -207,16 +240,20 @@ def train(args: argparse.Namespace) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     precision = fast_path.resolve_precision(args.precision)
     config = DetectorConfig(width=args.width, depth=args.depth, input_width_px=args.input_width,
-                            input_height_px=args.input_height, min_visible_px=args.min_visible_px)
+                            input_height_px=args.input_height, min_visible_px=args.min_visible_px,
+                            height_channel=args.height_channel)
     train_idx = parts["train"][: args.max_train_scenes] if args.max_train_scenes else parts["train"]
     wh = (config.input_width_px, config.input_height_px)
     train_cache = load_scene_cache([dirs[i] for i in train_idx], input_wh=wh, min_visible_px=config.min_visible_px,
-                                   what="train", progress=not args.quiet)
+                                   height_channel=config.height_channel, what="train", progress=not args.quiet)
     val_cache = load_scene_cache([dirs[i] for i in parts["val"]], input_wh=wh, min_visible_px=config.min_visible_px,
-                                 what="val", progress=not args.quiet)
+                                 height_channel=config.height_channel, what="val", progress=not args.quiet)
 
     torch.manual_seed(args.seed)
-    model = fast_path.prepare_model(YoloDetector(config), precision)
+    model = YoloDetector(config)
+    if args.init_from is not None:
+        init_from_weights(model, args.init_from)
+    model = fast_path.prepare_model(model, precision)
     optimizer = make_optimizer(model, args.lr, args.weight_decay)
     ema = ModelEMA(model, args.ema_decay)
     loss_fn = DetectionLoss(model.anchors_px, STRIDES, config.num_classes, (config.input_height_px, config.input_width_px))
@@ -318,6 +355,7 @@ def train(args: argparse.Namespace) -> dict:
         "wall_seconds": state["wall_seconds"], "step_seconds": state["train_seconds"] / max(1, state["step"]),
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads",
         "date": time.strftime("%Y-%m-%d"), "commands": state["commands"], "best": state["best"],
+        "init_from": None if args.init_from is None else str(args.init_from),
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
     plot_curves(state["history"], state["validations"], out / "training_curves.png",

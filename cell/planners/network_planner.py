@@ -183,7 +183,7 @@ class NetworkPlanner:
             arm = arm_mask(cell)
             obs.depth_m[arm] = 0.0
         lap("arm_mask")
-        detections = self.detector.detect(obs.rgb, class_agnostic=True)
+        detections = self.detector.detect(obs.rgb, depth_m=obs.depth_m, class_agnostic=True)
         lap("detect")
         if arm is not None:
             detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]

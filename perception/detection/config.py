@@ -33,6 +33,9 @@ class DetectorConfig:
     input_width_px / input_height_px: network input (multiples of 32); a camera image is resized by one
     scale to fit and padded at the right / bottom (`perception.detection.letterbox`).
     width / depth: YOLOv5 channel and block multipliers (0.25 / 0.33 is YOLOv5n).
+    height_channel: a fourth input channel, the height above the belt read from the depth image
+    (`perception.detection.letterbox.height_above_belt_uint8`): a hollow cup and a closed can, alike in
+    colour, differ there.
     """
 
     num_classes: int = 13
@@ -43,6 +46,7 @@ class DetectorConfig:
     anchors_px: tuple[tuple[tuple[float, float], ...], ...] = DEFAULT_ANCHORS_PX
     category_names: tuple[str, ...] = field(default=CATEGORY_NAMES)
     min_visible_px: int = MIN_VISIBLE_PX
+    height_channel: bool = False
     name: str = "yolov5-cell"
 
     def __post_init__(self) -> None:
@@ -56,6 +60,11 @@ class DetectorConfig:
             raise ValueError("anchors_px needs one equal-length tuple of (w, h) per stride 8, 16, 32")
         if len(self.category_names) != self.num_classes:
             raise ValueError(f"{len(self.category_names)} category names for {self.num_classes} classes")
+
+    @property
+    def input_channels(self) -> int:
+        """3 (RGB) or 4 (RGB + height above the belt)."""
+        return 4 if self.height_channel else 3
 
     @property
     def anchors_per_level(self) -> int:

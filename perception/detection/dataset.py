@@ -1,11 +1,12 @@
 """Detection data: cell scenes read into an in-memory cache of network inputs, and batch augmentation.
 
 `SceneCache` holds every scene of a part resized once to the network input (uint8, about 0.25 MB a scene
-at 320x256) with its boxes in input pixels, so a training step does no disk or PNG work.
+at 320x256; with the height channel of a `height_channel` detector, a fourth channel from depth.tiff) with
+its boxes in input pixels, so a training step does no disk or PNG work.
 `augment_batch` applies, in torch on a whole batch: horizontal and vertical flips (inside the image
 content, so the padding stays at the bottom as at inference), a small random scale and translation,
 brightness / contrast / saturation / per-channel colour gains (to survive the cell's randomised lighting)
-and a little pixel noise. Boxes follow every geometric change.
+and a little pixel noise, on the RGB channels only. Boxes follow every geometric change.
 
 Scene index -> directory: `perception.formats.cell_format.find_cell_scenes(root)`, the same sorted list
 that `perception.formats.autodetect.LazySamples` indexes (so `dataset_parts` indices apply).
@@ -24,10 +25,10 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from perception.detection.letterbox import PAD_VALUE, Letterbox, resize_to_input
+from perception.detection.letterbox import PAD_VALUE, Letterbox, network_input
 from perception.exceptions import DatasetError
-from perception.formats.cell_format import BOXES_FILE, RGB_FILE, find_cell_scenes
-from perception.formats.image_files import read_rgb_png
+from perception.formats.cell_format import BOXES_FILE, DEPTH_FILE, RGB_FILE, find_cell_scenes
+from perception.formats.image_files import read_depth_tiff, read_rgb_png
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ def scene_dirs(root: str | Path) -> list[Path]:
 
 @dataclass
 class SceneCache:
-    """Network inputs (N, H_in, W_in, 3) uint8 and, per scene, kept and ignored boxes in input pixels.
+    """Network inputs (N, H_in, W_in, 3 or 4) uint8 and, per scene, kept and ignored boxes in input pixels.
 
     boxes[i]: (n, 4) float32 continuous-edge input-pixel boxes; classes[i]: (n,) 0-based; ignore[i]: (k, 4).
     letterboxes[i]: the resize of scene i; names[i]: its directory name; gt[i]: the camera-pixel ground truth.
@@ -84,23 +85,30 @@ class SceneCache:
         return len(self.images)
 
 
-def _load_one(scene_dir: Path, input_wh: tuple[int, int], min_visible_px: int, num_classes: int):
+def _load_one(scene_dir: Path, input_wh: tuple[int, int], min_visible_px: int, num_classes: int,
+              height_channel: bool):
     rgb = read_rgb_png(scene_dir / RGB_FILE)
+    depth = read_depth_tiff(scene_dir / DEPTH_FILE) if height_channel else None
     gt = read_scene_boxes(scene_dir, num_classes=num_classes)
     lb = Letterbox.fit(rgb.shape[1], rgb.shape[0], *input_wh)
-    img = resize_to_input(rgb, lb)
+    try:
+        img = network_input(rgb, lb, depth)
+    except ValueError as exc:
+        raise DatasetError(scene_dir / DEPTH_FILE, str(exc)) from exc
     keep = gt.visible_px >= min_visible_px
     boxes = lb.boxes_to_input(gt.boxes_xyxy_px)
     return img, boxes[keep], (gt.categories[keep] - 1), boxes[~keep], lb, scene_dir.name, gt
 
 
 def load_scene_cache(dirs: list[Path], *, input_wh: tuple[int, int], min_visible_px: int, num_classes: int = 13,
-                     what: str = "scenes", progress: bool = True, threads: int = 2) -> SceneCache:
-    """Read and resize the scenes `dirs` (rgb.png + boxes.json) into a `SceneCache`."""
+                     height_channel: bool = False, what: str = "scenes", progress: bool = True,
+                     threads: int = 2) -> SceneCache:
+    """Read and resize the scenes `dirs` (rgb.png + boxes.json, and depth.tiff for the height channel) into a
+    `SceneCache`."""
     if not dirs:
         raise ValueError(f"no scenes to read for {what}")
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-        items = list(tqdm(pool.map(lambda d: _load_one(d, input_wh, min_visible_px, num_classes), dirs),
+        items = list(tqdm(pool.map(lambda d: _load_one(d, input_wh, min_visible_px, num_classes, height_channel), dirs),
                           total=len(dirs), desc=f"reading {what}", unit="scene", disable=not progress, leave=False))
     imgs, boxes, classes, ignore, lbs, names, gts = zip(*items)
     return SceneCache(np.stack(imgs), list(boxes), list(classes), list(ignore), list(lbs), list(names), list(gts))
@@ -128,7 +136,7 @@ class Augmentation:
 
 def make_batch(cache: SceneCache, indices: np.ndarray | list[int], rng: np.random.Generator | None = None,
                aug: Augmentation | None = None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """(images (B, 3, H, W) float in [0, 1], targets (M, 6) = (image, class, cx, cy, w, h), ignore (K, 5)).
+    """(images (B, C, H, W) float in [0, 1], targets (M, 6) = (image, class, cx, cy, w, h), ignore (K, 5)).
 
     With `rng` and `aug` the batch is augmented (see the module docstring); else returned as cached.
     """
@@ -199,6 +207,7 @@ def _augment(imgs: torch.Tensor, boxes: list[torch.Tensor], classes: list[torch.
     if aug.scale or aug.translate:
         grid = F.affine_grid(theta, list(imgs.shape), align_corners=False)
         imgs = F.grid_sample(imgs - pad, grid, mode="bilinear", padding_mode="zeros", align_corners=False) + pad
+    imgs, extra = imgs[:, :3], imgs[:, 3:]  # the height channel is geometry, not colour
     # photometric
     def gains(r: float, size=(bsz, 1, 1, 1)) -> torch.Tensor:
         return torch.from_numpy(rng.uniform(1 - r, 1 + r, size=size).astype(np.float32))
@@ -216,4 +225,4 @@ def _augment(imgs: torch.Tensor, boxes: list[torch.Tensor], classes: list[torch.
     if aug.noise_std:
         gen = torch.Generator().manual_seed(int(rng.integers(1 << 62)))
         imgs = imgs + torch.randn(imgs.shape, generator=gen) * aug.noise_std
-    return imgs.clamp_(0, 1), out_boxes, out_classes, out_ignore
+    return torch.cat((imgs.clamp_(0, 1), extra), 1), out_boxes, out_classes, out_ignore

@@ -2,6 +2,7 @@
 
     detector = Detector.load("perception/weights/detector.pt")          # precision "auto": bf16 fast path if supported
     detections = detector.detect(rgb_uint8_hxwx3, score_threshold=0.25, iou_threshold=0.45)
+    detections = detector.detect(rgb, depth_m=depth)   # a detector with the height channel needs the depth too
 
 Any image size: the image is resized and padded exactly as in training (`perception.detection.letterbox`),
 and boxes come back as inclusive (x0, y0, x1, y1) pixels of the given image, clipped to it; `category` is
@@ -20,7 +21,7 @@ from perception import fast_path
 from perception.algorithm2 import Detection
 from perception.detection.boxes import batched_nms
 from perception.detection.config import DetectorConfig
-from perception.detection.letterbox import Letterbox, resize_to_input
+from perception.detection.letterbox import Letterbox, network_input
 from perception.detection.model import YoloDetector, fuse_batchnorm
 from perception.detection.weights import load_detector
 
@@ -72,23 +73,28 @@ class Detector:
 
     @torch.no_grad()
     def forward_inputs(self, inputs_uint8: np.ndarray) -> torch.Tensor:
-        """Decoded outputs (B, N, 5 + C) for network inputs (B, H_in, W_in, 3) uint8 (already letterboxed)."""
+        """Decoded outputs (B, N, 5 + C) for network inputs (B, H_in, W_in, 3 or 4) uint8 (already letterboxed)."""
         x = torch.from_numpy(np.ascontiguousarray(inputs_uint8)).permute(0, 3, 1, 2).float().div_(255.0)
         x = fast_path.prepare_input(x, self.precision)
         with fast_path.autocast(self.precision):
             maps = self.model(x)
         return self.model.decode(maps)
 
-    def detect(self, rgb: np.ndarray, *, score_threshold: float = SCORE_THRESHOLD,
+    def detect(self, rgb: np.ndarray, *, depth_m: np.ndarray | None = None, score_threshold: float = SCORE_THRESHOLD,
                iou_threshold: float = IOU_THRESHOLD, max_detections: int = MAX_DETECTIONS,
                class_agnostic: bool = False) -> list[Detection]:
         """Detections in `rgb` ((H, W, 3) uint8), boxes in its inclusive pixels, best score first
-        (`class_agnostic`: see `postprocess`)."""
+        (`class_agnostic`: see `postprocess`). `depth_m` ((H, W) metres, aligned with `rgb`) is needed by a
+        detector with the height channel and not used by one without."""
         rgb = np.asarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"detect expects an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
+        if self.config.height_channel and depth_m is None:
+            raise ValueError("this detector reads the height above the belt too: pass depth_m, the depth image "
+                             "in metres aligned with rgb")
         lb = self.letterbox(rgb.shape[1], rgb.shape[0])
-        decoded = self.forward_inputs(resize_to_input(rgb, lb)[None])[0]
+        image = network_input(rgb, lb, depth_m if self.config.height_channel else None)
+        decoded = self.forward_inputs(image[None])[0]
         return self.to_detections(decoded, lb, (rgb.shape[1], rgb.shape[0]), score_threshold=score_threshold,
                                   iou_threshold=iou_threshold, max_detections=max_detections,
                                   class_agnostic=class_agnostic)

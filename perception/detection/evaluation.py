@@ -51,15 +51,17 @@ def evaluate_detector_on(detector: Detector, cache: SceneCache, *, progress: boo
                              class_names=detector.config.category_names)
 
 
-def time_detect(detector: Detector, images: list[np.ndarray], *, warmup: int = 5, repeats: int = 1) -> dict:
-    """Milliseconds per `detect` call (batch 1, pre- and post-processing included): median, mean, p90."""
-    for img in images[:warmup]:
-        detector.detect(img)
+def time_detect(detector: Detector, frames: list[tuple[np.ndarray, np.ndarray | None]], *, warmup: int = 5,
+                repeats: int = 1) -> dict:
+    """Milliseconds per `detect` call on (rgb, depth_m or None) frames (batch 1, pre- and post-processing
+    included): median, mean, p90."""
+    for rgb, depth in frames[:warmup]:
+        detector.detect(rgb, depth_m=depth)
     times = []
     for _ in range(repeats):
-        for img in images:
+        for rgb, depth in frames:
             t0 = time.perf_counter()
-            detector.detect(img)
+            detector.detect(rgb, depth_m=depth)
             times.append((time.perf_counter() - t0) * 1000.0)
     t = np.array(times)
     return {"median_ms": float(np.median(t)), "mean_ms": float(t.mean()), "p90_ms": float(np.percentile(t, 90)),

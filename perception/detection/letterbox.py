@@ -11,8 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image
 
-#: Grey value of the padding (as YOLOv5).
+#: Grey value of the padding (as YOLOv5), in every channel.
 PAD_VALUE = 114
+#: Height above the belt (m) that the height channel's 255 stands for (1.2 mm per level).
+HEIGHT_RANGE_M = 0.30
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,38 @@ class Letterbox:
         b = np.asarray(boxes_input_px, dtype=np.float64).reshape(-1, 4) / self.scale
         b[:, 2:] -= 1.0
         return b
+
+
+def height_above_belt_uint8(depth_m: np.ndarray) -> np.ndarray:
+    """(H, W) uint8 height above the belt: 255 * (belt depth - depth) / HEIGHT_RANGE_M, clipped to [0, 255].
+
+    The belt's depth is the median of the valid pixels (the belt fills most of the view whatever the camera
+    pose); missing pixels (0 or NaN) read as height 0.
+    """
+    d = np.asarray(depth_m, dtype=np.float32)
+    if d.ndim != 2:
+        raise ValueError(f"expected an (H, W) depth image in metres, got shape {d.shape}")
+    valid = np.isfinite(d) & (d > 0)
+    if not valid.any():
+        return np.zeros(d.shape, dtype=np.uint8)
+    belt_m = float(np.median(d[valid]))
+    h = np.where(valid, (belt_m - np.where(valid, d, belt_m)) / HEIGHT_RANGE_M, 0.0)
+    return np.round(np.clip(h, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def network_input(rgb: np.ndarray, lb: Letterbox, depth_m: np.ndarray | None = None) -> np.ndarray:
+    """(H_in, W_in, 3) uint8 from `rgb`, or (H_in, W_in, 4) with the height channel of `depth_m` (aligned
+    with `rgb`), each channel resized and padded as by `resize_to_input`."""
+    image = resize_to_input(rgb, lb)
+    if depth_m is None:
+        return image
+    if np.shape(depth_m) != rgb.shape[:2]:
+        raise ValueError(f"depth {np.shape(depth_m)} is not aligned with the RGB image {rgb.shape[:2]}")
+    height = height_above_belt_uint8(depth_m)
+    small = np.asarray(Image.fromarray(height).resize((lb.resized_width_px, lb.resized_height_px), Image.BILINEAR))
+    channel = np.full((lb.input_height_px, lb.input_width_px, 1), PAD_VALUE, dtype=np.uint8)
+    channel[: lb.resized_height_px, : lb.resized_width_px, 0] = small
+    return np.concatenate([image, channel], axis=2)
 
 
 def resize_to_input(rgb: np.ndarray, lb: Letterbox) -> np.ndarray:

@@ -99,7 +99,7 @@ class YoloDetector(nn.Module):
         self.num_anchors = config.anchors_per_level
         self.num_outputs = 5 + config.num_classes
         # backbone
-        self.stem = Conv(3, c1, 6, 2, 2)
+        self.stem = Conv(config.input_channels, c1, 6, 2, 2)
         self.down2 = Conv(c1, c2, 3, 2)
         self.c3_2 = C3(c2, c2, _repeats(3, d))
         self.down3 = Conv(c2, c3, 3, 2)

@@ -270,3 +270,55 @@ def test_class_agnostic_nms_keeps_one_box_per_object():
     assert len(boxes) == 3  # per class, the wrong-class box on the first object survives
     boxes, cats, _ = postprocess(decoded, score_threshold=0.25, iou_threshold=0.45, class_agnostic=True)
     assert len(boxes) == 2 and sorted(cats.tolist()) == [1, 2]
+
+
+# --- the height channel ------------------------------------------------------------------------------------------
+def test_the_height_channel_reads_height_above_the_belt_and_missing_depth_as_the_belt():
+    from perception.detection.letterbox import HEIGHT_RANGE_M, height_above_belt_uint8
+
+    depth = np.full((40, 60), 1.0, dtype=np.float32)  # the belt 1 m from the camera
+    depth[5:15, 5:15] = 1.0 - HEIGHT_RANGE_M / 2  # an object half the range tall
+    depth[20:25, 20:25] = 0.0  # missing
+    depth[30:35, 30:35] = 1.0 - 2 * HEIGHT_RANGE_M  # taller than the range
+    h = height_above_belt_uint8(depth)
+    assert h[0, 0] == 0 and h[10, 10] in (127, 128) and h[22, 22] == 0 and h[32, 32] == 255
+
+
+def test_an_rgb_detector_starts_a_height_channel_one_that_answers_the_same_until_trained(tmp_path):
+    from perception.train_detector import init_from_weights
+
+    rgb_model, _ = train_steps(synthetic_cache(2), 2)
+    path = tmp_path / "rgb.pt"
+    save_detector(path, rgb_model)
+    height_model = YoloDetector(tiny_config(height_channel=True))
+    init_from_weights(height_model, path)
+    rgb_model.eval(), height_model.eval()
+    x = torch.rand(1, 3, 64, 64)
+    x_h = torch.cat((x, torch.rand(1, 1, 64, 64)), 1)  # any height: its stem weights are zero
+    with torch.no_grad():
+        assert all(torch.allclose(a, b, atol=1e-6) for a, b in zip(rgb_model(x), height_model(x_h)))
+    other = tmp_path / "wide.pt"
+    save_detector(other, YoloDetector(tiny_config(width=0.25)))
+    with pytest.raises(WeightsError, match="another detector architecture"):
+        init_from_weights(YoloDetector(tiny_config(height_channel=True)), other)
+
+
+def test_a_height_channel_detector_needs_the_depth_image(tmp_path):
+    path = tmp_path / "height.pt"
+    save_detector(path, YoloDetector(tiny_config(height_channel=True)).eval())
+    det = Detector.load(path, precision="fp32")
+    rgb = np.full((96, 128, 3), 114, dtype=np.uint8)
+    with pytest.raises(ValueError, match="pass depth_m"):
+        det.detect(rgb)
+    assert isinstance(det.detect(rgb, depth_m=np.ones((96, 128), np.float32), score_threshold=0.0), list)
+
+
+def test_colour_augmentation_leaves_the_height_channel_alone():
+    cache = synthetic_cache(2)
+    height = np.full(cache.images.shape[:3] + (1,), 200, dtype=np.uint8)
+    cache.images = np.concatenate((cache.images, height), axis=3)
+    colour_only = Augmentation(flip_lr=0, flip_ud=0, scale=0, translate=0)
+    imgs, _, _ = make_batch(cache, [0, 1], np.random.default_rng(0), colour_only)
+    assert imgs.shape[1] == 4
+    assert torch.allclose(imgs[:, 3], torch.full_like(imgs[:, 3], 200 / 255))
+    assert not torch.allclose(imgs[:, :3], make_batch(cache, [0, 1])[0][:, :3])
