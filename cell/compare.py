@@ -5,13 +5,20 @@
 Each episode is `python -m cell.run_episode --planner P --seed S ...` and writes its summary.json and
 events.jsonl to OUT/P_sS/. OUT/comparison.json holds every summary and the pooled figures; the table
 (markdown) is printed and written to OUT/comparison.md.
+
+`--jobs N` runs N episodes at a time in separate processes, each with its share of the CPU's threads:
+the same figures (each episode is seeded), except the wall-clock ones (perception ms, real-time
+factor), which then measure a machine shared N ways.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
+import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
@@ -72,6 +79,24 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
     return "\n".join(lines)
 
 
+def run_one(planner: str, seed: int, args: argparse.Namespace, targets: tuple[str, ...] | None,
+            threads: int | None = None) -> dict:
+    """The summary (dict) of one episode of `planner` with `seed`, written to OUT/planner_sSEED/."""
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+    cfg = CellConfig(seed=seed)
+    cfg.conveyor.speed_mps = args.conveyor_speed
+    cfg.camera.depth_noise_std_m = args.depth_noise
+    cfg.camera.missing_depth_fraction = args.missing_depth
+    if args.no_randomize:
+        keep_nominal_appearance(cfg)
+    cfg.validate()
+    return run_episode(cfg, EpisodeConfig(planner=planner, objects=args.objects, targets=targets),
+                       out_dir=Path(args.out) / f"{planner}_s{seed}", progress=False).to_dict()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cell.compare", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -88,9 +113,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="fraction of depth pixels missing")
     parser.add_argument("--no-randomize", action="store_true", help="nominal lighting, colours and camera pose")
     parser.add_argument("--out", default="out/compare", metavar="DIR", help="output directory (default %(default)s)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="episodes run at a time, in separate processes (default %(default)s)")
     args = parser.parse_args(argv)
     if args.objects < 1:
         parser.error("--objects must be >= 1")
+    if args.jobs < 1:
+        parser.error("--jobs must be >= 1")
     with user_errors():
         planners = [p.strip() for p in args.planners.split(",") if p.strip()]
         for p in planners:
@@ -100,16 +129,21 @@ def main(argv: list[str] | None = None) -> int:
         out = Path(args.out)
         rows, results = [], {}
         runs = [(p, s) for p in planners for s in seeds]
-        for planner, seed in tqdm(runs, desc="episodes", unit="episode", disable=not sys.stderr.isatty()):
-            cfg = CellConfig(seed=seed)
-            cfg.conveyor.speed_mps = args.conveyor_speed
-            cfg.camera.depth_noise_std_m = args.depth_noise
-            cfg.camera.missing_depth_fraction = args.missing_depth
-            if args.no_randomize:
-                keep_nominal_appearance(cfg)
-            cfg.validate()
-            d = run_episode(cfg, EpisodeConfig(planner=planner, objects=args.objects, targets=targets),
-                            out_dir=out / f"{planner}_s{seed}").to_dict()
+        bar = tqdm(total=len(runs), desc="episodes", unit="episode", disable=not sys.stderr.isatty())
+        if args.jobs == 1:
+            summaries = []
+            for planner, seed in runs:
+                summaries.append(run_one(planner, seed, args, targets))
+                bar.update(1)
+        else:
+            threads = max(1, (os.cpu_count() or 1) // args.jobs)
+            with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = [pool.submit(run_one, p, s, args, targets, threads) for p, s in runs]
+                for f in futures:
+                    f.add_done_callback(lambda _: bar.update(1))
+                summaries = [f.result() for f in futures]
+        bar.close()
+        for (planner, seed), d in zip(runs, summaries):
             results.setdefault(planner, []).append(d)
             rows.append((planner, str(seed), d))
         for planner in planners:

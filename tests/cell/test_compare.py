@@ -41,3 +41,12 @@ def test_an_unknown_planner_is_refused_before_anything_runs(tmp_path, capsys):
         main(["--planners", "oracle,nope", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2 and "unknown planner 'nope'" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+def test_episodes_run_in_parallel_processes_give_the_figures_of_a_sequential_run(tmp_path):
+    base = ["--planners", "oracle", "--seeds", "0,1", "--objects", "2"]
+    assert main([*base, "--out", str(tmp_path / "one")]) == 0
+    assert main([*base, "--jobs", "2", "--out", str(tmp_path / "two")]) == 0
+    keys = ("seed", "attempts", "grasp_successes", "placed", "sorted_correct", "targets_seen", "sim_seconds")
+    one, two = (json.loads((tmp_path / d / "comparison.json").read_text())["episodes"]["oracle"] for d in ("one", "two"))
+    assert [{k: s[k] for k in keys} for s in one] == [{k: s[k] for k in keys} for s in two]
