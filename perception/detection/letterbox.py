@@ -62,8 +62,12 @@ def height_above_belt_uint8(depth_m: np.ndarray) -> np.ndarray:
     if not valid.any():
         return np.zeros(d.shape, dtype=np.uint8)
     belt_m = float(np.median(d[valid]))
-    h = np.where(valid, (belt_m - np.where(valid, d, belt_m)) / HEIGHT_RANGE_M, 0.0)
-    return np.round(np.clip(h, 0.0, 1.0) * 255.0).astype(np.uint8)
+    h = belt_m - d  # float32, in place from here on
+    h /= HEIGHT_RANGE_M
+    h[~valid] = 0.0
+    np.clip(h, 0.0, 1.0, out=h)
+    h *= 255.0
+    return np.round(h).astype(np.uint8)
 
 
 def network_input(rgb: np.ndarray, lb: Letterbox, depth_m: np.ndarray | None = None) -> np.ndarray:
