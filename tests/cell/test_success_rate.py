@@ -4,9 +4,10 @@ Seeded episodes with the `cegrnet` planner (detector + CE-GR-NET, Algorithm 2, t
 alone with `pytest -m success_rate`; they are part of the default run too.
 
 Grasp success is held to the issue's 90 %. Sort accuracy is not yet at the issue's 95 %: the detector's
-classes (held-out mAP50 0.86) send about one pick in ten to the wrong bin (README, "Perception in the
-loop"). `SORT_ACCURACY_FLOOR` guards what the cell reaches now against regressions; raise it to 0.95
-when a better detector is shipped.
+classes (held-out mAP50 0.92) send about one pick in sixteen to the wrong bin (README, "Closed loop with
+perception"); these two episodes measured 90 % (9 of 10) and 100 % (12 of 12). `SORT_ACCURACY_FLOOR`
+guards what the cell reaches now against regressions (one wrong bin in ten passes, two fail); raise it
+to 0.95 when a better detector is shipped.
 """
 
 import pytest
@@ -17,7 +18,7 @@ from cell.waste import CATEGORIES
 pytestmark = pytest.mark.success_rate
 
 GRASP_SUCCESS_TARGET = 0.90
-SORT_ACCURACY_FLOOR = 0.75
+SORT_ACCURACY_FLOOR = 0.85
 
 
 def _episode(seed: int, *, objects: int = 20, depth_noise_m: float = 0.0, missing_depth: float = 0.0,
