@@ -476,9 +476,8 @@ def belt_frame_line(
     ``p_tcp(t) = p_start + belt_velocity * t + (0, 0, s(t))`` with ``s`` a ruckig profile from rest at 0
     to ``dz_m`` under ``limits``, arriving at rest or, with ``end_speed_mps``, still moving on along the
     line at that speed (so that the next segment need not start from a stop); the TCP rotation stays that
-    of ``q_start``. If the joints would
-    exceed ``joint_limits``' velocities or accelerations, the axial profile is slowed down (axial
-    velocity, or acceleration by ``k`` and jerk by ``k^1.5``) until they do not.
+    of ``q_start``. If the joints would exceed ``joint_limits``' velocities or accelerations, the axial
+    profile is slowed down (axial velocity, or acceleration by ``k`` and jerk by ``k^1.5``) until they do not.
 
     Args:
         ik: The arm's top-down IK (its ``arm`` selects the kinematics).
@@ -492,7 +491,7 @@ def belt_frame_line(
         limits: Axial velocity/acceleration/jerk limits.
         joint_limits: Joint velocity and acceleration limits the samples must keep (by re-timing).
         sample_period_s: Sample period (s); keep it at the physics step.
-        end_speed_mps: Axial speed at the end (m/s, >= 0, at most the axial velocity limit), along ``dz_m``.
+        end_speed_mps: Axial speed at the end (m/s, >= 0; capped at the axial velocity limit), along ``dz_m``.
 
     Raises:
         IKFailedError: a sample is out of reach or beyond a joint limit (``reason`` says which).

@@ -57,7 +57,8 @@ from robots import CLOSE_RAMP_MPS, FINGER_CTRL_MAX_M, MAX_OPENING_M, RobotNames,
 
 #: Descent with empty fingers (m/s, m/s^2, m/s^3): brisk, as nothing is held yet (10 cm in 0.31 s).
 DESCENT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_mps2=6.0, jerk_mps3=120.0)
-#: Lift with the object (m/s, m/s^2, m/s^3): the 5 m/s^2 under which friction grasps were verified (10 cm in 0.34 s).
+#: Lift with the object (m/s, m/s^2, m/s^3): the 5 m/s^2 under which friction grasps were verified (10 cm in
+#: 0.34 s from rest to rest, 0.27 s ending at LIFT_END_SPEED_MPS).
 LIFT_LIMITS: Final[AxialLimits] = AxialLimits(velocity_mps=0.8, acceleration_mps2=5.0, jerk_mps3=100.0)
 #: Upward TCP speed (m/s) at the end of the lift: the transport swing takes over from a rising TCP instead
 #: of from a stop, which saves the lift's braking; the swing then rises about 2 cm further (measured over
