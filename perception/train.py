@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from perception import fast_path
-from perception.training_run import dataset_seed, write_run_outputs
+from perception.training_run import card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
 from perception.experiment_data import dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
@@ -139,6 +139,11 @@ def model_card(metrics: dict) -> str:
     best = metrics["best"] or {}
     lines = [
         f"# {metrics['model']} weights", "",
+        *card_summary(command=stage_command(metrics["stages"][-1]), data=metrics["data"],
+                      data_seed=metrics.get("dataset_seed"), steps=metrics["steps"],
+                      metrics=f"validation grasp accuracy {100 * best.get('grasp_accuracy', 0):.1f} %, class "
+                              f"accuracy {100 * (best.get('class_accuracy') or 0):.1f} % (best step "
+                              f"{best.get('step')}); test figures below"),
         "Trained by this project's own commands. The data:", "",
         "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "

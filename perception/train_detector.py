@@ -42,7 +42,7 @@ from perception.detection.evaluation import evaluate_detector_on
 from perception.detection.loss import DetectionLoss
 from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import load_detector, save_detector
-from perception.training_run import dataset_seed, write_run_outputs
+from perception.training_run import card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
 from perception.weights_io import WeightsError
@@ -166,6 +166,11 @@ def model_card(metrics: dict) -> str:
     lines = [
         "# Detector weights (YOLOv5-style, trained from scratch)" if not metrics.get("init_from") else
         f"# Detector weights (YOLOv5-style, started from `{metrics['init_from']}`)", "",
+        *card_summary(command=metrics["commands"][-1], data=metrics["data"], data_seed=metrics["dataset_seed"],
+                      steps=metrics["steps"],
+                      metrics=f"validation mAP50 {best.get('map50', float('nan')):.3f}, mAP50-95 "
+                              f"{best.get('map50_95', float('nan')):.3f} (best step {best.get('step')}); test "
+                              "figures below"),
         "Trained by this project's own commands. The data:", "", "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
         f"--seed {metrics['dataset_seed']}", "```", "", "The training:", "", "```bash", *metrics["commands"], "```", "",

@@ -13,6 +13,14 @@ def model_card_path(weights: Path) -> Path:
     return Path(weights).with_suffix(".md")
 
 
+def card_summary(*, command: str, data: str, data_seed: int | None, steps: int, metrics: str) -> list[str]:
+    """The model card's first table: the command that made the weights, the data and its seed, the steps
+    and the headline metrics (markdown lines)."""
+    return ["| card | |", "|---|---|", f"| command | `{command}` |",
+            f"| data seed | {data_seed if data_seed is not None else 'unknown (no dataset card)'} (`{data}`) |",
+            f"| steps | {steps} |", f"| metrics | {metrics} |", ""]
+
+
 def dataset_seed(root: Path) -> int | None:
     """The seed a dataset was made with (from its dataset_card.json), None when it does not say."""
     try:

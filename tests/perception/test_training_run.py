@@ -21,3 +21,13 @@ def test_the_dataset_seed_comes_from_its_card(tmp_path):
     assert dataset_seed(tmp_path) is None
     (tmp_path / "dataset_card.json").write_text(json.dumps({"config": {"seed": 7}}))
     assert dataset_seed(tmp_path) == 7
+
+
+def test_the_card_opens_with_the_command_data_seed_steps_and_metrics():
+    from perception.training_run import card_summary
+
+    lines = card_summary(command="python -m perception.train --seed 0", data="data/x", data_seed=3, steps=20,
+                         metrics="val 50 %")
+    rows = {line.split("|")[1].strip(): line.split("|")[2].strip() for line in lines[2:] if line.startswith("|")}
+    assert rows == {"command": "`python -m perception.train --seed 0`", "data seed": "3 (`data/x`)", "steps": "20",
+                    "metrics": "val 50 %"}
