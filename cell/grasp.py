@@ -42,4 +42,18 @@ class WorldGrasp:
     def to_dict(self) -> dict:
         return {"position_m": [round(float(x), 5) for x in self.position_m], "yaw_rad": round(float(self.yaw_rad), 5),
                 "width_m": round(float(self.width_m), 5), "quality": round(float(self.quality), 4),
-                "category": self.category, "time_s": round(float(self.time_s), 4), "object_id": int(self.object_id)}
+                "category": self.category, "time_s": round(float(self.time_s), 4), "object_id": int(self.object_id),
+                **({"info": _json_info(self.info)} if _json_info(self.info) else {})}
+
+
+def _json_info(info: dict) -> dict:
+    """The scalar entries of a grasp's `info` (numbers rounded to 4 decimals, strings as they are)."""
+    out = {}
+    for k, v in info.items():
+        if isinstance(v, str):
+            out[k] = v
+        elif isinstance(v, (bool, np.bool_)):
+            out[k] = bool(v)
+        elif isinstance(v, (int, float, np.integer, np.floating)):
+            out[k] = round(float(v), 4)
+    return out

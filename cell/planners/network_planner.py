@@ -125,9 +125,10 @@ class NetworkPlanner:
         return self.background_depth_m
 
     # --- stages ---------------------------------------------------------------------------------
-    def _vote(self, detections: list, obs: Observation, cell: "Cell") -> list:
+    def _vote(self, detections: list, obs: Observation, cell: "Cell") -> tuple[list, list[float]]:
         """Each detection with the class voted over the looks at its object (`ObjectMemory`); where the
-        votes overrule this look's class, its score times the votes' share."""
+        votes overrule this look's class, its score times the votes' share. Also the share of each
+        object's votes that its class has (1 when every look agreed)."""
         from perception.algorithm2 import Detection
         from perception.camera_geometry import deproject_pixels
         from perception.grasp_network import median_depth_m
@@ -146,7 +147,7 @@ class NetworkPlanner:
             # Where the votes overrule this look's class, its score counts only by the votes' share.
             score = float(det.score) * (share if c != det.category else 1.0)
             out.append(Detection(det.box_xyxy_px, int(c), score))
-        return out
+        return out, [float(share) for _, share in voted]
 
     def _render(self, cell: "Cell") -> Observation:
         m, d = cell.model, cell.data
@@ -187,7 +188,8 @@ class NetworkPlanner:
         lap("detect")
         if arm is not None:
             detections = [det for det in detections if _arm_fraction(arm, det.box_xyxy_px) <= MAX_ARM_FRACTION_OF_BOX]
-        detections = self._vote(detections, obs, cell)
+        detections, shares = self._vote(detections, obs, cell)
+        vote_share = {id(det): share for det, share in zip(detections, shares)}
         width_px = obs.depth_m.shape[1]
         # Near the image's upstream or downstream edge an object is partly seen or seen from the side: wait.
         detections = [det for det in detections if det.box_xyxy_px[0] > EDGE_MARGIN_PX
@@ -267,7 +269,8 @@ class NetworkPlanner:
                 position, gw.yaw_rad, width_m, rect.quality, category, obs.time_s,
                 image_rect=(rect.u_px, rect.v_px, rect.theta_rad, rect.width_px, rect.jaw_px),
                 info={"top_z_m": top_z, "pixel_category": CATEGORIES[og.pixel_category - 1]
-                      if og.pixel_category > 0 else "background", "detection_score": float(wanted[og.detection_index].score)}))
+                      if og.pixel_category > 0 else "background", "detection_score": score,
+                      "vote_share": vote_share[id(wanted[og.detection_index])]}))
         for index, det in enumerate(wanted):
             if index in grasps_of:
                 continue

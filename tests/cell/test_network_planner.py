@@ -83,6 +83,9 @@ def test_grasps_from_the_camera_land_where_the_oracle_grasps(scene):
     for g in grasps:
         assert g.object_id >= 0, "every grasp is on an object"
         assert g.width_m <= 0.08 and g.position_m[2] >= cell.layout.top_z_m + 0.01
+        # What decided the bin travels into the events: the detection's score and the looks' agreement.
+        info = g.to_dict()["info"]
+        assert 0.0 < info["vote_share"] <= 1.0 and info["detection_score"] == 1.0
         o = oracle.get(g.object_id)
         if o is not None and "no_grasp" not in o.info:
             close += np.linalg.norm(g.position_m[:2] - o.position_m[:2]) < 0.03
