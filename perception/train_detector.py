@@ -74,6 +74,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--init-from", type=Path, default=None, metavar="WEIGHTS",
                    help="start from these detector weights (same architecture; an RGB detector's weights start a "
                         "--height-channel one, the height channel's stem weights at zero)")
+    p.add_argument("--extra-train", type=Path, nargs="+", default=[], metavar="DIR",
+                   help="more cell datasets whose every scene is training data (made with another dataset seed, so "
+                        "that no scene or object of --data's held-out parts is in them)")
     p.add_argument("--no-augment", action="store_true", help="train without augmentation")
     p.add_argument("--max-train-scenes", type=int, default=None, help="use at most N training scenes (smoke runs)")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
@@ -173,7 +176,10 @@ def model_card(metrics: dict) -> str:
                               "figures below"),
         "Trained by this project's own commands. The data:", "", "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
-        f"--seed {metrics['dataset_seed']}", "```", "", "The training:", "", "```bash", *metrics["commands"], "```", "",
+        f"--seed {metrics['dataset_seed']}",
+        *(f"python -m perception.make_dataset --out {e['data']} --scenes {e['scenes']} --seed {e['dataset_seed']}"
+          f"  # --extra-train: all of it is training data" for e in metrics.get("extra_train", [])),
+        "```", "", "The training:", "", "```bash", *metrics["commands"], "```", "",
         "| field | value |", "|---|---|",
         f"| architecture | YOLOv5-style (6x6/2 stem, C3, SPPF, FPN+PAN, anchor heads at strides 8/16/32), width "
         f"{metrics['config']['width']}, depth {metrics['config']['depth']}, {metrics['parameters']:,} parameters |",
@@ -184,6 +190,8 @@ def model_card(metrics: dict) -> str:
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
         f"| split (seed {metrics['split_seed']}) | train {s['train']}, val {s['val']}, test image-wise "
         f"{s['test_image']}, test object-wise {s['test_object']} (only train used for training, val for selection) |",
+        *(f"| extra training data | `{e['data']}`: {e['scenes']} scenes; dataset seed {e['dataset_seed']} (other "
+          "object shapes and scenes; all of it training data) |" for e in metrics.get("extra_train", [])),
         f"| ignore rule | objects with visible_px < {metrics['config']['min_visible_px']} camera pixels: no target and "
         "no objectness penalty in training; in evaluation neither a miss nor (detection with IoU >= 0.5 to one) a "
         "false positive |",
@@ -234,6 +242,26 @@ def _validate(ema_model: YoloDetector, val_cache, precision: str, step: int) -> 
             "fitness": 0.1 * m["mean"]["map50"] + 0.9 * m["mean"]["map50_95"]}
 
 
+def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
+    """The extra training datasets: each one's root, scene directories, scene count and dataset seed.
+
+    A dataset made with --data's own seed would repeat its scenes, held-out ones included: refused."""
+    out = []
+    own_seed = dataset_seed(data)
+    for root in extra:
+        if root.resolve() == data.resolve():
+            raise DatasetError(root, "is --data itself; --extra-train takes other datasets")
+        dirs = scene_dirs(root)
+        if not dirs:
+            raise DatasetError(root, "no scene directory (scene_XXXXX/) found", hint="make one with python -m perception.make_dataset")
+        seed = dataset_seed(root)
+        if seed is not None and seed == own_seed:
+            raise DatasetError(root, f"was made with --data's dataset seed ({seed}), so it repeats --data's scenes "
+                               "(held-out ones included)", hint="make it with another --seed")
+        out.append({"data": str(root), "scenes": len(dirs), "dataset_seed": seed, "dirs": dirs})
+    return out
+
+
 def train(args: argparse.Namespace) -> dict:
     torch.set_num_threads(args.threads)
     samples, parts = dataset_parts(args.data, split_seed=args.split_seed)
@@ -248,9 +276,11 @@ def train(args: argparse.Namespace) -> dict:
                             input_height_px=args.input_height, min_visible_px=args.min_visible_px,
                             height_channel=args.height_channel)
     train_idx = parts["train"][: args.max_train_scenes] if args.max_train_scenes else parts["train"]
+    extra = extra_training_sets(args.data, args.extra_train)
     wh = (config.input_width_px, config.input_height_px)
-    train_cache = load_scene_cache([dirs[i] for i in train_idx], input_wh=wh, min_visible_px=config.min_visible_px,
-                                   height_channel=config.height_channel, what="train", progress=not args.quiet)
+    train_cache = load_scene_cache([dirs[i] for i in train_idx] + [d for e in extra for d in e["dirs"]], input_wh=wh,
+                                   min_visible_px=config.min_visible_px, height_channel=config.height_channel,
+                                   what="train", progress=not args.quiet)
     val_cache = load_scene_cache([dirs[i] for i in parts["val"]], input_wh=wh, min_visible_px=config.min_visible_px,
                                  height_channel=config.height_channel, what="val", progress=not args.quiet)
 
@@ -361,6 +391,7 @@ def train(args: argparse.Namespace) -> dict:
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads",
         "date": time.strftime("%Y-%m-%d"), "commands": state["commands"], "best": state["best"],
         "init_from": None if args.init_from is None else str(args.init_from),
+        "extra_train": [{k: v for k, v in e.items() if k != "dirs"} for e in extra],
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
     plot_curves(state["history"], state["validations"], out / "training_curves.png",

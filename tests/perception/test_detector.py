@@ -322,3 +322,30 @@ def test_colour_augmentation_leaves_the_height_channel_alone():
     assert imgs.shape[1] == 4
     assert torch.allclose(imgs[:, 3], torch.full_like(imgs[:, 3], 200 / 255))
     assert not torch.allclose(imgs[:, :3], make_batch(cache, [0, 1])[0][:, :3])
+
+
+def _fake_dataset(root, seed: int, scenes: int = 2):
+    import json
+
+    for i in range(scenes):
+        (root / f"scene_{i:05d}").mkdir(parents=True)
+        (root / f"scene_{i:05d}" / "grasps.txt").write_text("")
+    (root / "dataset_card.json").write_text(json.dumps({"config": {"seed": seed}}))
+    return root
+
+
+def test_extra_training_data_must_be_another_dataset_of_another_seed(tmp_path):
+    from perception.exceptions import DatasetError
+    from perception.train_detector import extra_training_sets
+
+    data = _fake_dataset(tmp_path / "data", seed=0)
+    other = _fake_dataset(tmp_path / "other", seed=1, scenes=3)
+    (extra,) = extra_training_sets(data, [other])
+    assert extra["scenes"] == 3 and extra["dataset_seed"] == 1 and len(extra["dirs"]) == 3
+    with pytest.raises(DatasetError, match="--data itself"):
+        extra_training_sets(data, [data])
+    same_seed = _fake_dataset(tmp_path / "same_seed", seed=0)
+    with pytest.raises(DatasetError, match="dataset seed"):
+        extra_training_sets(data, [same_seed])
+    with pytest.raises(DatasetError):
+        extra_training_sets(data, [tmp_path / "missing"])
