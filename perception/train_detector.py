@@ -311,6 +311,10 @@ def train(args: argparse.Namespace) -> dict:
         optimizer.load_state_dict(ck["optimizer"])
         rng.bit_generator.state = json.loads(ck["rng"])
         state = json.loads(ck["state"])
+        if state.get("extra_train", []) != [e["data"] for e in extra]:
+            raise WeightsError(f"{last}: run was made with --extra-train {' '.join(state.get('extra_train', [])) or '(none)'}; "
+                               "resume it with the same training data")
+    state["extra_train"] = [e["data"] for e in extra]
     state["commands"].append(command)
     n = len(train_cache)
     order: list[int] = []
