@@ -34,7 +34,7 @@ from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from perception import fast_path
-from perception.training_run import card_summary, dataset_seed, write_run_outputs
+from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
 from perception.experiment_data import dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
@@ -134,16 +134,22 @@ def stage_command(stage: dict) -> str:
     return re.sub(r"--steps[ =]\d+", f"--steps {end}", stage["command"])
 
 
+def card_headline(metrics: dict) -> dict:
+    """The card's fields (`perception.training_run.card_fields`) of a run's metrics record."""
+    best = metrics["best"] or {}
+    return card_fields(command=stage_command(metrics["stages"][-1]), data=metrics["data"],
+                       data_seed=metrics.get("dataset_seed"), steps=metrics["steps"],
+                       metrics=f"validation grasp accuracy {100 * best.get('grasp_accuracy', 0):.1f} %, class "
+                               f"accuracy {100 * (best.get('class_accuracy') or 0):.1f} % (best step "
+                               f"{best.get('step')}); test figures below", date=metrics.get("date"))
+
+
 def model_card(metrics: dict) -> str:
     """A markdown model card from the run's metrics record."""
     best = metrics["best"] or {}
     lines = [
         f"# {metrics['model']} weights", "",
-        *card_summary(command=stage_command(metrics["stages"][-1]), data=metrics["data"],
-                      data_seed=metrics.get("dataset_seed"), steps=metrics["steps"],
-                      metrics=f"validation grasp accuracy {100 * best.get('grasp_accuracy', 0):.1f} %, class "
-                              f"accuracy {100 * (best.get('class_accuracy') or 0):.1f} % (best step "
-                              f"{best.get('step')}); test figures below"),
+        *card_summary(**card_headline(metrics)),
         "Trained by this project's own commands. The data:", "",
         "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
@@ -297,14 +303,14 @@ def train(args: argparse.Namespace) -> dict:
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "precision": precision, "sparsity": args.sparsity,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
-        "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads",
+        "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads", "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
     plot_curves(state["history"], state["validations"], out / "training_curves.png",
                 f"{args.model}: {state['step']} steps, batch {args.batch_size}")
     write_run_outputs(out, metrics=metrics, history=state["history"], card=model_card(metrics),
-                      weights_out=args.weights_out)
+                      weights_out=args.weights_out, fields=card_headline(metrics))
     return metrics
 
 

@@ -42,7 +42,7 @@ from perception.detection.evaluation import evaluate_detector_on
 from perception.detection.loss import DetectionLoss
 from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import load_detector, save_detector
-from perception.training_run import card_summary, dataset_seed, write_run_outputs
+from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
 from perception.weights_io import WeightsError
@@ -163,17 +163,23 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
 
 
 
+def card_headline(metrics: dict) -> dict:
+    """The card's fields (`perception.training_run.card_fields`) of a run's metrics record."""
+    best = metrics["best"] or {}
+    return card_fields(command=metrics["commands"][-1], data=metrics["data"], data_seed=metrics["dataset_seed"],
+                       steps=metrics["steps"],
+                       metrics=f"validation mAP50 {best.get('map50', float('nan')):.3f}, mAP50-95 "
+                               f"{best.get('map50_95', float('nan')):.3f} (best step {best.get('step')}); test "
+                               "figures below", date=metrics.get("date"))
+
+
 def model_card(metrics: dict) -> str:
     best = metrics["best"] or {}
     s = metrics["split_sizes"]
     lines = [
         "# Detector weights (YOLOv5-style, trained from scratch)" if not metrics.get("init_from") else
         f"# Detector weights (YOLOv5-style, started from `{metrics['init_from']}`)", "",
-        *card_summary(command=metrics["commands"][-1], data=metrics["data"], data_seed=metrics["dataset_seed"],
-                      steps=metrics["steps"],
-                      metrics=f"validation mAP50 {best.get('map50', float('nan')):.3f}, mAP50-95 "
-                              f"{best.get('map50_95', float('nan')):.3f} (best step {best.get('step')}); test "
-                              "figures below"),
+        *card_summary(**card_headline(metrics)),
         "Trained by this project's own commands. The data:", "", "```bash",
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
         f"--seed {metrics['dataset_seed']}",
@@ -203,7 +209,6 @@ def model_card(metrics: dict) -> str:
         f"| best step (val fitness 0.1 mAP50 + 0.9 mAP50-95) | {best.get('step')} |",
         f"| validation mAP50 / mAP50-95 | {best.get('map50', float('nan')):.3f} / {best.get('map50_95', float('nan')):.3f} "
         f"({s['val']} images) |",
-        f"| date | {metrics['date']} |",
         "", "Test-split figures: `python -m perception.evaluate_detector ... --card` adds them below.", "",
     ]
     return "\n".join(lines)
@@ -401,7 +406,7 @@ def train(args: argparse.Namespace) -> dict:
     plot_curves(state["history"], state["validations"], out / "training_curves.png",
                 f"detector: {state['step']} steps, batch {args.batch}")
     write_run_outputs(out, metrics=metrics, history=state["history"], card=model_card(metrics),
-                      weights_out=args.weights_out)
+                      weights_out=args.weights_out, fields=card_headline(metrics))
     return metrics
 
 
