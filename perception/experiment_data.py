@@ -6,10 +6,12 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from perception.detection.dataset import scene_dirs
 from perception.exceptions import DatasetError, EmptyDatasetError
 from perception.formats.autodetect import LazySamples
 from perception.formats.sample import GraspSample
 from perception.splits import evaluation_split
+from perception.training_run import dataset_seed
 
 #: `--split` choices of the evaluation command and the parts they read.
 SPLIT_PARTS = {"image": "test_image", "object": "test_object", "val": "val", "train": "train"}
@@ -29,3 +31,23 @@ def dataset_parts(root: str | Path, *, split_seed: int = 0) -> tuple[LazySamples
 def read_part(samples: LazySamples, indices: list[int], *, what: str, progress: bool = True) -> list[GraspSample]:
     """The samples of `indices` read into memory, with a progress bar."""
     return [samples[i] for i in tqdm(indices, desc=f"reading {what}", unit="scene", disable=not progress, leave=False)]
+
+
+def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
+    """The extra training datasets: each one's root, scene directories, scene count and dataset seed.
+
+    A dataset made with --data's own seed would repeat its scenes, held-out ones included: refused."""
+    out = []
+    own_seed = dataset_seed(data)
+    for root in extra:
+        if root.resolve() == data.resolve():
+            raise DatasetError(root, "is --data itself; --extra-train takes other datasets")
+        dirs = scene_dirs(root)
+        if not dirs:
+            raise DatasetError(root, "no scene directory (scene_XXXXX/) found", hint="make one with python -m perception.make_dataset")
+        seed = dataset_seed(root)
+        if seed is not None and seed == own_seed:
+            raise DatasetError(root, f"was made with --data's dataset seed ({seed}), so it repeats --data's scenes "
+                               "(held-out ones included)", hint="make it with another --seed")
+        out.append({"data": str(root), "scenes": len(dirs), "dataset_seed": seed, "dirs": dirs})
+    return out

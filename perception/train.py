@@ -36,7 +36,8 @@ from tqdm import tqdm
 from perception import fast_path
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
-from perception.experiment_data import dataset_parts, read_part
+from perception.experiment_data import dataset_parts, extra_training_sets, read_part
+from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
 from perception.grasp_network import GraspNetwork
@@ -57,6 +58,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cosine-decay", action="store_true",
                    help="decay the learning rate along a half cosine from --lr at this run's (or resumed stage's) "
                         "first step to --lr / 100 at --steps (default: constant)")
+    p.add_argument("--extra-train", type=Path, nargs="+", default=[], metavar="DIR",
+                   help="more cell datasets whose every scene is training data (made with another dataset seed, so "
+                        "that no scene or object of --data's held-out parts is in them); a --resume may add them "
+                        "as a new stage")
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and augmentation")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/val/test split (default: 0)")
     p.add_argument("--val-every", type=int, default=250, help="validate and checkpoint every N steps (default: 250)")
@@ -134,6 +139,15 @@ def stage_command(stage: dict) -> str:
     return re.sub(r"--steps[ =]\d+", f"--steps {end}", stage["command"])
 
 
+def extra_sets(metrics: dict) -> list[dict]:
+    """The --extra-train datasets of all stages of a run, each once, in the order they came in."""
+    seen: dict[str, dict] = {}
+    for stage in metrics["stages"]:
+        for e in stage.get("extra_train", []):
+            seen.setdefault(e["data"], e)
+    return list(seen.values())
+
+
 def card_headline(metrics: dict) -> dict:
     """The card's fields (`perception.training_run.card_fields`) of a run's metrics record."""
     best = metrics["best"] or {}
@@ -155,6 +169,8 @@ def model_card(metrics: dict) -> str:
         f"python -m perception.make_dataset --out {metrics['data']} --scenes {metrics['dataset_scenes']} "
         f"--seed {metrics['dataset_seed']}" if metrics.get("dataset_seed") is not None
         else f"# {metrics['data']}: not made by perception.make_dataset (no dataset card)",
+        *(f"python -m perception.make_dataset --out {e['data']} --scenes {e['scenes']} --seed {e['dataset_seed']}"
+          "  # --extra-train: all of it is training data" for e in extra_sets(metrics)),
         "```", "", "The training:", "",
         "```bash", *[stage_command(st) for st in metrics["stages"]], "```", "",
         *([f"The run was continued with `--resume` (stages start at steps "
@@ -165,8 +181,11 @@ def model_card(metrics: dict) -> str:
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
         f"| split (seed {metrics['split_seed']}) | train {metrics['split_sizes']['train']}, val {metrics['split_sizes']['val']}, "
         f"test image-wise {metrics['split_sizes']['test_image']}, test object-wise {metrics['split_sizes']['test_object']} |",
+        *(f"| extra training data | `{e['data']}`: {e['scenes']} scenes; dataset seed {e['dataset_seed']} (other "
+          "object shapes and scenes; all of it training data) |" for e in extra_sets(metrics)),
         f"| training | seed {metrics['seed']}, {metrics['steps']} steps of batch {metrics['batch_size']} "
-        f"({metrics['epochs']:.1f} epochs), Adam lr {metrics['lr']}, precision {metrics['precision']} |",
+        f"({metrics['epochs']:.1f} epochs of the last stage's {metrics.get('training_images', '?')} training images), "
+        f"Adam lr {metrics['lr']}, precision {metrics['precision']} |",
         f"| wall time | {metrics['wall_seconds'] / 60:.1f} min on {metrics['machine']} |",
         f"| best step | {best.get('step')} |",
         f"| validation grasp accuracy | {100 * best.get('grasp_accuracy', 0):.1f} % ({best.get('images')} images) |",
@@ -197,8 +216,12 @@ def train(args: argparse.Namespace) -> dict:
     if len(parts["train"]) < args.batch_size:
         raise PerceptionError(f"{args.data}: only {len(parts['train'])} training images, fewer than one batch")
     progress = not args.quiet
-    train_ds = GraspDataset(read_part(lazy, parts["train"], what="training scenes", progress=progress),
-                            train=True, seed=args.seed)
+    extra = extra_training_sets(Path(args.data), args.extra_train)
+    train_samples = read_part(lazy, parts["train"], what="training scenes", progress=progress)
+    for e in extra:
+        more = LazySamples(Path(e["data"]))
+        train_samples += read_part(more, list(range(len(more))), what=f"extra scenes of {e['data']}", progress=progress)
+    train_ds = GraspDataset(train_samples, train=True, seed=args.seed)
     val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]
     if not val_indices:
         raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
@@ -228,7 +251,9 @@ def train(args: argparse.Namespace) -> dict:
     if state.get("stages"):  # a resumed run: the previous stage ended here
         state["stages"][-1]["ended_at_step"] = state["step"]
     state.setdefault("stages", []).append({"from_step": state["step"], "command": command,
-                                           "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay})
+                                           "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay,
+                                           "extra_train": [{k: v for k, v in e.items() if k != "dirs"} for e in extra],
+                                           "training_images": len(train_ds)})
     stage_start = state["step"]
 
     def lr_at(step: int) -> float:
@@ -301,7 +326,7 @@ def train(args: argparse.Namespace) -> dict:
         "data": str(args.data), "dataset_scenes": len(lazy), "dataset_seed": dataset_seed(Path(args.data)),
         "split_seed": args.split_seed, "split_sizes": {k: len(v) for k, v in parts.items()},
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
-        "epochs": state["step"] / steps_per_epoch, "precision": precision, "sparsity": args.sparsity,
+        "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads", "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),

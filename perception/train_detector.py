@@ -44,7 +44,7 @@ from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import load_detector, save_detector
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
-from perception.experiment_data import dataset_parts
+from perception.experiment_data import dataset_parts, extra_training_sets
 from perception.weights_io import WeightsError
 
 
@@ -245,26 +245,6 @@ def _validate(ema_model: YoloDetector, val_cache, precision: str, step: int) -> 
     return {"step": step, "map50": m["mean"]["map50"], "map50_95": m["mean"]["map50_95"],
             "precision": m["mean"]["precision"], "recall": m["mean"]["recall"],
             "fitness": 0.1 * m["mean"]["map50"] + 0.9 * m["mean"]["map50_95"]}
-
-
-def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
-    """The extra training datasets: each one's root, scene directories, scene count and dataset seed.
-
-    A dataset made with --data's own seed would repeat its scenes, held-out ones included: refused."""
-    out = []
-    own_seed = dataset_seed(data)
-    for root in extra:
-        if root.resolve() == data.resolve():
-            raise DatasetError(root, "is --data itself; --extra-train takes other datasets")
-        dirs = scene_dirs(root)
-        if not dirs:
-            raise DatasetError(root, "no scene directory (scene_XXXXX/) found", hint="make one with python -m perception.make_dataset")
-        seed = dataset_seed(root)
-        if seed is not None and seed == own_seed:
-            raise DatasetError(root, f"was made with --data's dataset seed ({seed}), so it repeats --data's scenes "
-                               "(held-out ones included)", hint="make it with another --seed")
-        out.append({"data": str(root), "scenes": len(dirs), "dataset_seed": seed, "dirs": dirs})
-    return out
 
 
 def train(args: argparse.Namespace) -> dict:

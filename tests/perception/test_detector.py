@@ -336,7 +336,7 @@ def _fake_dataset(root, seed: int, scenes: int = 2):
 
 def test_extra_training_data_must_be_another_dataset_of_another_seed(tmp_path):
     from perception.exceptions import DatasetError
-    from perception.train_detector import extra_training_sets
+    from perception.experiment_data import extra_training_sets
 
     data = _fake_dataset(tmp_path / "data", seed=0)
     other = _fake_dataset(tmp_path / "other", seed=1, scenes=3)

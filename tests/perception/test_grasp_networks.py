@@ -234,3 +234,19 @@ def test_cosine_decay_lowers_the_learning_rate_to_a_hundredth(tiny_dataset, tmp_
     assert lrs[-1] == pytest.approx(1e-5 + (1e-3 - 1e-5) * 0.5 * (1 + math.cos(math.pi * 4 / 5)))
     stages = json.loads((tmp_path / "cos" / "metrics.json").read_text())["stages"]
     assert len(stages) == 1 and stages[0]["cosine_decay"] is True
+
+
+def test_a_resumed_stage_can_add_extra_training_data_and_the_card_names_it(tiny_dataset, tmp_path):
+    extra = tmp_path / "extra"
+    run(DatasetConfig(out=str(extra), scenes=4, seed=12, width_px=320, height_px=240), progress=False)
+    assert _train(tiny_dataset, tmp_path / "r", 2) == 0
+    assert _train(tiny_dataset, tmp_path / "r", 4, extra=("--resume", "--extra-train", str(extra))) == 0
+    metrics = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    first, second = metrics["stages"]
+    assert first["extra_train"] == [] and [e["data"] for e in second["extra_train"]] == [str(extra)]
+    assert second["training_images"] == first["training_images"] + 4
+    card = (tmp_path / "r" / "MODEL_CARD.md").read_text()
+    assert f"python -m perception.make_dataset --out {extra} --scenes 4 --seed 12" in card
+    assert "--extra-train" in card
+    # The dataset itself is not extra data: a clear error, no traceback.
+    assert _train(tiny_dataset, tmp_path / "x", 2, extra=("--extra-train", str(tiny_dataset))) == 2
