@@ -301,6 +301,11 @@ FINGER_DEPTH_M = 0.020
 FINGER_ACROSS_M = np.array([-0.012, -0.006, 0.0, 0.006, 0.012])
 FINGER_CLEARANCE_M = 0.012
 """What the fingers land on must lie this far below the TCP (the pads reach 10 mm below it)."""
+MAX_RAISED_PAD_FRACTION_OF_HEIGHT = 0.67
+"""A grasp raised to clear what a finger would land on keeps the pads' lowest point at most this fraction
+of the object's height above the belt: on a round object lying down, the contact normal then tilts at most
+20 deg from the horizontal (the pads' friction cone, mu 1.0, is 45 deg). On seeds 10-14, 0.75 (30 deg) lost
+2 of 13 raised grasps, both with the pads' lowest point at 0.67-0.69 of the height."""
 
 
 def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
@@ -365,11 +370,19 @@ def fit_to_depth(gw, obs: Observation, objects: np.ndarray, *, belt_z_m: float,
             if width > max_width_m:
                 return "wider than the gripper across the grasp"
     half_open = 0.5 * gripper_opening_m(width)
+    landing_z = -np.inf  # the highest surface under either finger's footprint
     for side in (-1.0, 1.0):
         finger = side * (half_open + np.linspace(0.0, FINGER_DEPTH_M, 6))
         z = height_profile_m(centre_uv, axis_uv, finger, *args, pixel_scale_m=scale,
                              across_uv=across_uv, across_m=FINGER_ACROSS_M)
-        if np.nanmax(np.append(z, -np.inf)) > z_tcp - FINGER_CLEARANCE_M:
+        landing_z = max(landing_z, float(np.nanmax(np.append(z, -np.inf))))
+    if landing_z > z_tcp - FINGER_CLEARANCE_M:
+        # Over a low neighbour or a rail: grasp higher, if the pads still reach low enough on the object
+        # (a round object's surface turns away from the pads above its middle).
+        z_tcp = landing_z + FINGER_CLEARANCE_M
+        lowest_pad_z = z_tcp - PAD_HALF_HEIGHT_M
+        if (z_tcp > top_z - TOP_BELOW_GRASP_MIN_M
+                or lowest_pad_z > belt_z_m + MAX_RAISED_PAD_FRACTION_OF_HEIGHT * (top_z - belt_z_m)):
             return "a finger would land on something"
     return np.array([top[0], top[1], z_tcp]), float(width), top_z
 

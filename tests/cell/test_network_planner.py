@@ -109,3 +109,51 @@ def test_planning_before_calibration_is_refused():
             planner.plan(cell, targets=CATEGORIES)
     finally:
         cell.close()
+
+
+def _box_by_a_rail(rail_height_m: float | None):
+    """A synthetic top-down view (camera 1 m above the belt at z = 0): a 60 x 150 x 60 mm box and, 12 mm
+    beyond its +x side, a rail of `rail_height_m` (part of the background, like the belt's rails)."""
+    from cell.camera import Observation
+    from perception.camera_geometry import CameraExtrinsics, CameraIntrinsics
+
+    K = CameraIntrinsics(320, 240, 400.0, 400.0, 159.5, 119.5)
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # optical axis down, image u along world +x
+    T[2, 3] = 1.0
+    v, u = np.mgrid[0:240, 0:320].astype(float)
+
+    def ground_xy(depth):
+        return (u - K.cx_px) * depth / K.fx_px, -(v - K.cy_px) * depth / K.fy_px
+
+    def depth_with(parts):
+        depth = np.ones((240, 320), np.float32)
+        for (x0, x1, y0, y1, h) in sorted(parts, key=lambda p: p[4]):  # higher surfaces hide lower ones
+            x, y = ground_xy(1.0 - h)
+            depth[(x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)] = 1.0 - h
+        return depth
+
+    rail = [(0.042, 0.2, -1.0, 1.0, rail_height_m)] if rail_height_m else []
+    background = depth_with(rail)
+    depth = depth_with(rail + [(-0.03, 0.03, -0.075, 0.075, 0.06)])
+    obs = Observation(0.0, np.zeros((240, 320, 3), np.uint8), depth, np.full(depth.shape, -1, np.int32),
+                      np.zeros(depth.shape, np.uint8), K, CameraExtrinsics(T))
+    return obs, background
+
+
+@pytest.mark.parametrize("rail_height_m, tcp_z_m", [(None, 0.030), (0.040, 0.052), (0.050, None)])
+def test_a_grasp_beside_a_rail_is_raised_to_clear_it_or_refused(rail_height_m, tcp_z_m):
+    from cell.planners.network_planner import fit_to_depth
+    from perception.grasp_rectangle import GraspRectangle
+    from perception.world_grasp import grasp_in_world, object_mask
+
+    obs, background = _box_by_a_rail(rail_height_m)
+    rect = GraspRectangle(center_uv_px=(159.5, 119.5), theta_rad=0.0, width_px=30.0, jaw_px=8.0, quality=1.0, category=3)
+    gw = grasp_in_world(rect, obs.depth_m, obs.intrinsics, obs.extrinsics, max_width_m=0.08)
+    fit = fit_to_depth(gw, obs, object_mask(obs.depth_m, background), belt_z_m=0.0, max_width_m=0.08)
+    if tcp_z_m is None:  # raised enough to clear a 50 mm rail, the pads would only brush the box's top
+        assert fit == "a finger would land on something"
+    else:
+        position, width, top_z = fit
+        assert position[2] == pytest.approx(tcp_z_m, abs=2e-3)
+        assert width == pytest.approx(0.06, abs=4e-3) and top_z == pytest.approx(0.06, abs=1e-3)
