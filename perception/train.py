@@ -132,10 +132,14 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
 
 def stage_command(stage: dict) -> str:
     """A stage's command; for a stage that was stopped and resumed, with --steps set to where it ended
-    (the run is the same up to that step whatever --steps said, so this command reproduces it)."""
+    (with a constant learning rate the run is the same up to that step whatever --steps said, so this
+    command reproduces it). A cosine schedule depends on --steps: that command is kept, with a note of
+    the step to stop it at."""
     end = stage.get("ended_at_step")
     if end is None:
         return stage["command"]
+    if stage.get("cosine_decay"):
+        return f"{stage['command']}  # stopped at step {end}"
     return re.sub(r"--steps[ =]\d+", f"--steps {end}", stage["command"])
 
 

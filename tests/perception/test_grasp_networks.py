@@ -250,3 +250,14 @@ def test_a_resumed_stage_can_add_extra_training_data_and_the_card_names_it(tiny_
     assert "--extra-train" in card
     # The dataset itself is not extra data: a clear error, no traceback.
     assert _train(tiny_dataset, tmp_path / "x", 2, extra=("--extra-train", str(tiny_dataset))) == 2
+
+
+def test_a_stopped_stage_is_reproduced_by_its_command():
+    from perception.train import stage_command
+
+    constant = {"command": "python -m perception.train --steps 3000 --resume", "ended_at_step": 1750}
+    assert stage_command(constant) == "python -m perception.train --steps 1750 --resume"
+    # A cosine schedule is set by --steps: the same command, stopped at the step it ended.
+    cosine = {**constant, "cosine_decay": True}
+    assert stage_command(cosine) == "python -m perception.train --steps 3000 --resume  # stopped at step 1750"
+    assert stage_command({"command": "python -m perception.train --steps 3000"}) == "python -m perception.train --steps 3000"
