@@ -138,9 +138,30 @@ def stage_command(stage: dict) -> str:
     end = stage.get("ended_at_step")
     if end is None:
         return stage["command"]
+    planned = re.search(r"--steps[ =](\d+)", stage["command"])
+    if planned is not None and int(planned.group(1)) == end:
+        return stage["command"]  # it ran to its end
     if stage.get("cosine_decay"):
         return f"{stage['command']}  # stopped at step {end}"
     return re.sub(r"--steps[ =]\d+", f"--steps {end}", stage["command"])
+
+
+def stage_epochs(metrics: dict) -> str:
+    """How many epochs each stage ran over its own training images, e.g. "15.7 epochs of 1530 images"."""
+    stages = metrics["stages"]
+    parts = []
+    for i, stage in enumerate(stages):
+        end = stages[i + 1]["from_step"] if i + 1 < len(stages) else metrics["steps"]
+        images = stage.get("training_images", metrics["split_sizes"]["train"])
+        parts.append((end - stage["from_step"], images))
+    merged: list[list[int]] = []  # consecutive stages on the same images count together
+    for steps, images in parts:
+        if merged and merged[-1][1] == images:
+            merged[-1][0] += steps
+        else:
+            merged.append([steps, images])
+    return ", then ".join(f"{steps * metrics['batch_size'] / images:.1f} epochs of {images} images"
+                          for steps, images in merged if steps > 0)
 
 
 def extra_sets(metrics: dict) -> list[dict]:
@@ -188,8 +209,8 @@ def model_card(metrics: dict) -> str:
         *(f"| extra training data | `{e['data']}`: {e['scenes']} scenes; dataset seed {e['dataset_seed']} (other "
           "object shapes and scenes; all of it training data) |" for e in extra_sets(metrics)),
         f"| training | seed {metrics['seed']}, {metrics['steps']} steps of batch {metrics['batch_size']} "
-        f"({metrics['epochs']:.1f} epochs of the last stage's {metrics.get('training_images', '?')} training images), "
-        f"Adam lr {metrics['lr']}, precision {metrics['precision']} |",
+        f"({stage_epochs(metrics)}), Adam lr {metrics['lr']} (the last stage's; see the commands), "
+        f"precision {metrics['precision']} |",
         f"| wall time | {metrics['wall_seconds'] / 60:.1f} min on {metrics['machine']} |",
         f"| best step | {best.get('step')} |",
         f"| validation grasp accuracy | {100 * best.get('grasp_accuracy', 0):.1f} % ({best.get('images')} images) |",

@@ -261,3 +261,6 @@ def test_a_stopped_stage_is_reproduced_by_its_command():
     cosine = {**constant, "cosine_decay": True}
     assert stage_command(cosine) == "python -m perception.train --steps 3000 --resume  # stopped at step 1750"
     assert stage_command({"command": "python -m perception.train --steps 3000"}) == "python -m perception.train --steps 3000"
+    # A stage that ran to its end and was then resumed is its command as it was.
+    done = {"command": "python -m perception.train --steps 3000 --cosine-decay", "ended_at_step": 3000, "cosine_decay": True}
+    assert stage_command(done) == done["command"]
