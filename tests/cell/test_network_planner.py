@@ -141,7 +141,7 @@ def _box_by_a_rail(rail_height_m: float | None):
     return obs, background
 
 
-@pytest.mark.parametrize("rail_height_m, tcp_z_m", [(None, 0.030), (0.040, 0.052), (0.050, None)])
+@pytest.mark.parametrize("rail_height_m, tcp_z_m", [(None, 0.030), (0.035, 0.047), (0.040, None), (0.050, None)])
 def test_a_grasp_beside_a_rail_is_raised_to_clear_it_or_refused(rail_height_m, tcp_z_m):
     from cell.planners.network_planner import fit_to_depth
     from perception.grasp_rectangle import GraspRectangle
@@ -151,7 +151,7 @@ def test_a_grasp_beside_a_rail_is_raised_to_clear_it_or_refused(rail_height_m, t
     rect = GraspRectangle(center_uv_px=(159.5, 119.5), theta_rad=0.0, width_px=30.0, jaw_px=8.0, quality=1.0, category=3)
     gw = grasp_in_world(rect, obs.depth_m, obs.intrinsics, obs.extrinsics, max_width_m=0.08)
     fit = fit_to_depth(gw, obs, object_mask(obs.depth_m, background), belt_z_m=0.0, max_width_m=0.08)
-    if tcp_z_m is None:  # raised enough to clear a 50 mm rail, the pads would only brush the box's top
+    if tcp_z_m is None:  # raised to clear it, the pads would reach too little of the box (its top 60 mm up)
         assert fit == "a finger would land on something"
     else:
         position, width, top_z = fit
