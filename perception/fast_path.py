@@ -1,7 +1,8 @@
 """The CPU fast path: bfloat16 autocast with channels_last tensors, and a clean fp32 fallback.
 
-On CPUs with AVX-512 bf16 / AMX (this machine) the fast path is about 6x faster than fp32 eager
-(REFERENCE.md section 7). Elsewhere `resolve_precision("auto")` picks fp32.
+On CPUs with AVX-512 bf16 / AMX the fast path is about 5x faster than fp32 eager (REFERENCE.md section 7).
+Elsewhere, AVX-512 CPUs without bf16 included (oneDNN emulates bf16 there, slower than fp32),
+`resolve_precision("auto")` picks fp32.
 """
 
 from __future__ import annotations
@@ -14,18 +15,28 @@ import torch
 PRECISIONS = ("auto", "fast", "fp32")
 
 
-def bf16_supported() -> bool:
-    """True when this CPU runs bfloat16 convolutions natively (oneDNN bf16, AVX-512 bf16 or AMX)."""
-    try:
-        if torch.ops.mkldnn._is_mkldnn_bf16_supported():
-            return True
-    except (AttributeError, RuntimeError):
-        pass
-    try:
-        flags = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-    return "avx512_bf16" in flags or "amx_bf16" in flags
+#: /proc/cpuinfo flags of CPUs that run bfloat16 arithmetic in hardware (x86: AVX-512 bf16, AMX; Arm: BF16).
+NATIVE_BF16_FLAGS = ("avx512_bf16", "amx_bf16", "bf16")
+
+
+def bf16_supported(cpuinfo_text: str | None = None) -> bool:
+    """True when this CPU runs bfloat16 in hardware (AVX-512 bf16, AMX or Arm BF16), from /proc/cpuinfo's
+    flags (or `cpuinfo_text`).
+
+    oneDNN also "supports" bf16 on any AVX-512 CPU by emulating it, but there the fast path is several times
+    slower than fp32 (measured on an AVX-512 Xeon without bf16), so that does not count.
+    """
+    if cpuinfo_text is None:
+        try:
+            cpuinfo_text = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return False  # not Linux: fp32
+    flags: set[str] = set()
+    for line in cpuinfo_text.splitlines():
+        key, _, value = line.partition(":")
+        if key.strip().lower() in ("flags", "features"):
+            flags.update(value.split())
+    return any(flag in flags for flag in NATIVE_BF16_FLAGS)
 
 
 def resolve_precision(precision: str) -> str:

@@ -264,3 +264,13 @@ def test_a_stopped_stage_is_reproduced_by_its_command():
     # A stage that ran to its end and was then resumed is its command as it was.
     done = {"command": "python -m perception.train --steps 3000 --cosine-decay", "ended_at_step": 3000, "cosine_decay": True}
     assert stage_command(done) == done["command"]
+
+
+def test_auto_precision_needs_bf16_in_hardware():
+    avx512_only = "processor\t: 0\nflags\t\t: fpu sse2 avx avx2 avx512f avx512bw avx512vl\n"
+    sapphire = "processor\t: 0\nflags\t\t: fpu avx2 avx512f avx512_bf16 amx_bf16 amx_tile\n"
+    arm = "processor\t: 0\nFeatures\t: fp asimd sve bf16 i8mm\n"
+    assert not fast_path.bf16_supported(avx512_only)  # oneDNN would emulate bf16 there: slower than fp32
+    assert fast_path.bf16_supported(sapphire)
+    assert fast_path.bf16_supported(arm)
+    assert not fast_path.bf16_supported("")
