@@ -109,8 +109,9 @@ def main(argv: list[str] | None = None) -> int:
     except PerceptionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 fast path supported: "
-          f"{fast_path.bf16_supported()}")
+    native = fast_path.bf16_supported()
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 in hardware: {native}"
+          + ("" if native else " (the fast path below emulates bf16; precision 'auto' picks fp32 on this CPU)"))
     results = []
     for path, model, config in models:
         entry = {"weights": str(path), "model": config.name}
