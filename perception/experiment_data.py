@@ -51,3 +51,8 @@ def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
                                "(held-out ones included)", hint="make it with another --seed")
         out.append({"data": str(root), "scenes": len(dirs), "dataset_seed": seed, "dirs": dirs})
     return out
+
+
+def extra_set_records(extra: list[dict]) -> list[dict]:
+    """The extra training datasets as a run records them: root, scene count and dataset seed (no scene list)."""
+    return [{k: v for k, v in e.items() if k != "dirs"} for e in extra]

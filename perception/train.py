@@ -36,7 +36,7 @@ from tqdm import tqdm
 from perception import fast_path
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
-from perception.experiment_data import dataset_parts, extra_training_sets, read_part
+from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets, read_part
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
@@ -277,7 +277,7 @@ def train(args: argparse.Namespace) -> dict:
         state["stages"][-1]["ended_at_step"] = state["step"]
     state.setdefault("stages", []).append({"from_step": state["step"], "command": command,
                                            "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay,
-                                           "extra_train": [{k: v for k, v in e.items() if k != "dirs"} for e in extra],
+                                           "extra_train": extra_set_records(extra),
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
 

@@ -44,7 +44,7 @@ from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import load_detector, save_detector
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
-from perception.experiment_data import dataset_parts, extra_training_sets
+from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets
 from perception.weights_io import WeightsError
 
 
@@ -380,7 +380,7 @@ def train(args: argparse.Namespace) -> dict:
         "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads",
         "date": time.strftime("%Y-%m-%d"), "commands": state["commands"], "best": state["best"],
         "init_from": None if args.init_from is None else str(args.init_from),
-        "extra_train": [{k: v for k, v in e.items() if k != "dirs"} for e in extra],
+        "extra_train": extra_set_records(extra),
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }
     plot_curves(state["history"], state["validations"], out / "training_curves.png",

@@ -274,3 +274,13 @@ def test_auto_precision_needs_bf16_in_hardware():
     assert fast_path.bf16_supported(sapphire)
     assert fast_path.bf16_supported(arm)
     assert not fast_path.bf16_supported("")
+
+
+def test_the_fp32_path_in_channels_last_computes_what_plain_fp32_does():
+    torch.manual_seed(2)
+    model = build_model(ModelConfig("cegrnet")).eval()
+    x = torch.randn(1, 4, 96, 96)
+    with torch.inference_mode():
+        plain = model(x.contiguous())["quality"].numpy().copy()
+    fp32 = GraspNetwork(model, ModelConfig("cegrnet"), precision="fp32").forward(x)["quality"]
+    np.testing.assert_allclose(fp32, plain, rtol=1e-4, atol=1e-5)
