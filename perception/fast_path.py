@@ -52,8 +52,9 @@ def resolve_precision(precision: str) -> str:
 def prepare_model(model: torch.nn.Module, precision: str) -> torch.nn.Module:
     """The model in channels_last memory format, for either precision (weights stay fp32).
 
-    channels_last speeds up fp32 too: on an AVX-512 CPU without bf16, CE-GR-NET took 282 ms instead of
-    359 ms and the detector's network 33.8 ms instead of 43.5 ms (batch 1, 2 threads, 2026-12-18).
+    channels_last speeds up fp32 too: on an AVX-512 CPU without bf16, CE-GR-NET took 268 ms instead of
+    364 ms (`python -m perception.benchmark`) and the detector's network 33.8 ms instead of 43.5 ms
+    (batch 1, 2 threads, 2026-12-18).
     """
     resolve_precision(precision)
     return model.to(memory_format=torch.channels_last)
