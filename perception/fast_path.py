@@ -1,7 +1,7 @@
 """The CPU fast path: bfloat16 autocast with channels_last tensors, and a clean fp32 fallback (also
 channels_last).
 
-On CPUs with AVX-512 bf16 / AMX the fast path is about 5x faster than fp32 eager (REFERENCE.md section 7).
+On CPUs with AVX-512 bf16 / AMX the fast path is several times faster than fp32 (REFERENCE.md section 7).
 Elsewhere, AVX-512 CPUs without bf16 included (oneDNN emulates bf16 there, slower than fp32),
 `resolve_precision("auto")` picks fp32.
 """
@@ -49,18 +49,17 @@ def resolve_precision(precision: str) -> str:
     return precision
 
 
-def prepare_model(model: torch.nn.Module, precision: str) -> torch.nn.Module:
+def prepare_model(model: torch.nn.Module) -> torch.nn.Module:
     """The model in channels_last memory format, for either precision (weights stay fp32).
 
     channels_last speeds up fp32 too: on an AVX-512 CPU without bf16, CE-GR-NET took 268 ms instead of
     364 ms (`python -m perception.benchmark`) and the detector's network 33.8 ms instead of 43.5 ms
     (batch 1, 2 threads, 2026-12-18).
     """
-    resolve_precision(precision)
     return model.to(memory_format=torch.channels_last)
 
 
-def prepare_input(x: torch.Tensor, precision: str) -> torch.Tensor:
+def prepare_input(x: torch.Tensor) -> torch.Tensor:
     """A network input batch (B, C, H, W) in the memory format `prepare_model` gives the model."""
     return x.contiguous(memory_format=torch.channels_last)
 

@@ -80,7 +80,7 @@ class GraspNetwork:
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto"):
         self.config = config
         self.precision = fast_path.resolve_precision(precision)
-        self.model = fast_path.prepare_model(model.eval(), self.precision)
+        self.model = fast_path.prepare_model(model.eval())
 
     @classmethod
     def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None) -> "GraspNetwork":
@@ -91,7 +91,7 @@ class GraspNetwork:
     def forward(self, x: torch.Tensor) -> dict[str, np.ndarray]:
         """Raw output maps (float32 numpy, (B, C, S, S)) of a batch of network inputs (B, 4, S, S)."""
         with fast_path.autocast(self.precision):
-            out = self.model(fast_path.prepare_input(x, self.precision))
+            out = self.model(fast_path.prepare_input(x))
         return {k: v.float().contiguous().numpy() for k, v in out.items()}
 
     def predict(self, rgb: np.ndarray, depth_m: np.ndarray, *, center_uv: tuple[float, float] | None = None,

@@ -254,7 +254,7 @@ def train(args: argparse.Namespace) -> dict:
 
     torch.manual_seed(args.seed)
     config = ModelConfig(name=args.model)
-    model = fast_path.prepare_model(build_model(config), precision)
+    model = fast_path.prepare_model(build_model(config))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
@@ -310,7 +310,7 @@ def train(args: argparse.Namespace) -> dict:
                             persistent_workers=False)
         for batch in loader:
             with fast_path.autocast(precision):
-                outputs = model(fast_path.prepare_input(batch["input"], precision))
+                outputs = model(fast_path.prepare_input(batch["input"]))
             loss, parts_loss = grasp_loss(outputs, batch["targets"], weights,
                                           sparsity_penalty=sparsity() if sparsity is not None else None)
             if not math.isfinite(float(loss.detach())):

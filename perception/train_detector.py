@@ -273,7 +273,7 @@ def train(args: argparse.Namespace) -> dict:
     model = YoloDetector(config)
     if args.init_from is not None:
         init_from_weights(model, args.init_from)
-    model = fast_path.prepare_model(model, precision)
+    model = fast_path.prepare_model(model)
     optimizer = make_optimizer(model, args.lr, args.weight_decay)
     ema = ModelEMA(model, args.ema_decay)
     loss_fn = DetectionLoss(model.anchors_px, STRIDES, config.num_classes, (config.input_height_px, config.input_width_px))
@@ -337,7 +337,7 @@ def train(args: argparse.Namespace) -> dict:
         for g in optimizer.param_groups:
             g["lr"] = args.lr * lr_factor(step, args.steps, args.warmup)
         with fast_path.autocast(precision):
-            maps = model(fast_path.prepare_input(imgs, precision))
+            maps = model(fast_path.prepare_input(imgs))
         loss, parts_ = loss_fn(maps, targets, ignores)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()

@@ -58,7 +58,7 @@ class Detector:
     def __init__(self, model: YoloDetector, *, precision: str = "auto", metadata: dict | None = None) -> None:
         self.precision = fast_path.resolve_precision(precision)
         model = fuse_batchnorm(copy.deepcopy(model).eval())
-        self.model = fast_path.prepare_model(model, self.precision)
+        self.model = fast_path.prepare_model(model)
         self.config: DetectorConfig = model.config
         self.metadata = metadata or {}
 
@@ -75,7 +75,7 @@ class Detector:
     def forward_inputs(self, inputs_uint8: np.ndarray) -> torch.Tensor:
         """Decoded outputs (B, N, 5 + C) for network inputs (B, H_in, W_in, 3 or 4) uint8 (already letterboxed)."""
         x = torch.from_numpy(np.ascontiguousarray(inputs_uint8)).permute(0, 3, 1, 2).float().div_(255.0)
-        x = fast_path.prepare_input(x, self.precision)
+        x = fast_path.prepare_input(x)
         with fast_path.autocast(self.precision):
             maps = self.model(x)
         return self.model.decode(maps)
