@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.grasp_rectangle import BACKGROUND_CLASS, UNKNOWN_CATEGORY, GraspRectangle
-from perception.polygon_raster import convex_polygon_mask_indices
+from perception.polygon_raster import convex_polygons_owner
 
 #: The one width normaliser (px at the 224 px network input): width map = width_px / this, and back.
 #: It is also the largest representable opening W_max; wider grasps are clipped to it.
@@ -81,12 +81,17 @@ def rectangles_to_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int
     width = np.zeros((h, w), np.float32)
     class_id = np.full((h, w), BACKGROUND_CLASS, np.uint8)
     order = sorted(range(len(rects)), key=lambda i: rects[i].quality)  # stable: later wins ties
-    for i in order:
-        rect = rects[i]
-        rows, cols = convex_polygon_mask_indices(filled_region(rect).corners(), (h, w))
-        quality[rows, cols] = rect.quality
-        cos2[rows, cols] = np.cos(2.0 * rect.theta_rad)
-        sin2[rows, cols] = np.sin(2.0 * rect.theta_rad)
-        width[rows, cols] = width_to_map(rect.width_px)
-        class_id[rows, cols] = IGNORE_CLASS if rect.category == UNKNOWN_CATEGORY else rect.category
+    ranked = [rects[i] for i in order]
+    if not ranked:
+        return GraspMaps(quality, cos2, sin2, width, class_id)
+    owner = convex_polygons_owner(np.stack([filled_region(r).corners() for r in ranked]), (h, w))
+    covered = owner >= 0
+    winner = owner[covered]
+    theta = np.array([r.theta_rad for r in ranked])
+    quality[covered] = np.array([r.quality for r in ranked], np.float32)[winner]
+    cos2[covered] = np.cos(2.0 * theta).astype(np.float32)[winner]
+    sin2[covered] = np.sin(2.0 * theta).astype(np.float32)[winner]
+    width[covered] = width_to_map(np.array([r.width_px for r in ranked]))[winner]
+    classes = np.array([IGNORE_CLASS if r.category == UNKNOWN_CATEGORY else r.category for r in ranked], np.uint8)
+    class_id[covered] = classes[winner]
     return GraspMaps(quality, cos2, sin2, width, class_id)

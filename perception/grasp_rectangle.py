@@ -71,8 +71,10 @@ class GraspRectangle:
     category: int = UNKNOWN_CATEGORY
 
     def __post_init__(self) -> None:
-        center = np.asarray(self.center_uv_px, dtype=float).reshape(-1)
-        if center.shape != (2,) or not np.all(np.isfinite(center)):
+        center = self.center_uv_px
+        if not (type(center) is tuple and len(center) == 2 and type(center[0]) is float and type(center[1]) is float):
+            center = np.asarray(center, dtype=float).reshape(-1)  # the fast path above skips numpy for (float, float)
+        if len(center) != 2 or not (math.isfinite(center[0]) and math.isfinite(center[1])):
             raise InvalidGraspError(f"center_uv_px must be two finite pixel coordinates, got {self.center_uv_px!r}")
         for name in ("theta_rad", "width_px", "jaw_px", "quality"):
             if not math.isfinite(float(getattr(self, name))):

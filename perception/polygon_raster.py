@@ -2,7 +2,9 @@
 
 Pixel (row v, column u) has its centre at the integer point (u, v). A pixel belongs to a polygon when
 its centre lies inside or on the boundary (within 1e-9 px) of the polygon. Only the polygon's bounding
-box is tested, so the cost grows with the polygon's area, not the image's.
+box is tested, so the cost grows with the polygon's area, not the image's. `convex_polygons_owner`
+rasterises many polygons at once (one numpy pass instead of a Python loop) and tells, per pixel, the
+last polygon that covers it.
 """
 
 from __future__ import annotations
@@ -51,6 +53,63 @@ def convex_polygon_mask_indices(
         inside &= sign * cross >= -_ON_EDGE_TOLERANCE_PX
     rows, cols = np.nonzero(inside)
     return rows + v0, cols + u0
+
+
+def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int], *,
+                          max_elements: int = 4_000_000) -> np.ndarray:
+    """Per pixel, the index of the last of N convex polygons whose inside (as above) holds its centre.
+
+    Args:
+        vertices_uv_px: (N, M, 2) vertices of N convex polygons with M >= 3 vertices each, (u, v) pixels.
+        shape_hw: (H, W) of the image.
+        max_elements: the polygons are tested in groups of at most about this many window pixels (memory).
+
+    Returns:
+        (H, W) int64: the highest polygon index covering the pixel, -1 where none does. The inside test is
+        the one of `convex_polygon_mask_indices`, with the same arithmetic, so the pixels are the same.
+    """
+    p = np.asarray(vertices_uv_px, dtype=float)
+    h, w = int(shape_hw[0]), int(shape_hw[1])
+    if p.ndim != 3 or p.shape[1] < 3 or p.shape[2] != 2:
+        raise ValueError(f"vertices must be (N, M>=3, 2) (u, v) pixels, got shape {p.shape}")
+    owner = np.full(h * w, -1, dtype=np.int64)
+    if p.shape[0] == 0:
+        return owner.reshape(h, w)
+    u0 = np.maximum(np.ceil(p[:, :, 0].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
+    u1 = np.minimum(np.floor(p[:, :, 0].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), w - 1)
+    v0 = np.maximum(np.ceil(p[:, :, 1].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
+    v1 = np.minimum(np.floor(p[:, :, 1].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), h - 1)
+    index = np.flatnonzero((u1 >= u0) & (v1 >= v0))
+    if not len(index):
+        return owner.reshape(h, w)
+    window = int((u1 - u0)[index].max() + 1) * int((v1 - v0)[index].max() + 1)
+    group = max(1, max_elements // window)
+    for start in range(0, len(index), group):
+        k = index[start:start + group]
+        _mark_owner(owner, k, p[k], u0[k], u1[k], v0[k], v1[k], w)
+    return owner.reshape(h, w)
+
+
+def _mark_owner(owner: np.ndarray, index: np.ndarray, p: np.ndarray, u0: np.ndarray, u1: np.ndarray,
+                v0: np.ndarray, v1: np.ndarray, w: int) -> None:
+    """`np.maximum` of `index` into the flat `owner` over the pixels inside each polygon of `p` (n, M, 2)."""
+    du, dv = int((u1 - u0).max() + 1), int((v1 - v0).max() + 1)
+    uu = (u0[:, None, None] + np.arange(du)[None, None, :]).astype(float)  # (n, 1, du)
+    vv = (v0[:, None, None] + np.arange(dv)[None, :, None]).astype(float)  # (n, dv, 1)
+    inside = (uu <= u1[:, None, None]) & (vv <= v1[:, None, None])         # (n, dv, du)
+    area2 = np.sum(p[:, :, 0] * np.roll(p[:, :, 1], -1, axis=1) - np.roll(p[:, :, 0], -1, axis=1) * p[:, :, 1], axis=1)
+    sign = np.where(area2 >= 0, 1.0, -1.0)[:, None, None]
+    nxt = np.roll(p, -1, axis=1)
+    for m in range(p.shape[1]):
+        a, edge = p[:, m], nxt[:, m] - p[:, m]
+        length = np.hypot(edge[:, 0], edge[:, 1])
+        safe = np.where(length == 0.0, 1.0, length)[:, None, None]
+        cross = (edge[:, 0, None, None] * (vv - a[:, 1, None, None])
+                 - edge[:, 1, None, None] * (uu - a[:, 0, None, None])) / safe
+        inside &= (sign * cross >= -_ON_EDGE_TOLERANCE_PX) | (length == 0.0)[:, None, None]
+    n, rows, cols = np.nonzero(inside)
+    flat = (rows + v0[n]) * w + (cols + u0[n])
+    np.maximum.at(owner, flat, index[n])
 
 
 def convex_polygon_mask(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:

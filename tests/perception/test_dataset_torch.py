@@ -8,8 +8,9 @@ import torch
 
 from perception.exceptions import EmptyDatasetError
 from perception.formats.sample import GraspSample
-from perception.grasp_dataset import (NO_AUGMENTATION, AugmentationConfig, GraspDataset, collate_grasp_batch,
-                                      make_data_loader, rotate_image, rotate_rectangle)
+from perception.grasp_dataset import (NO_AUGMENTATION, Augmentation, AugmentationConfig, GraspDataset, channel_means,
+                                      collate_grasp_batch, jitter_colour, make_data_loader, rotate_image,
+                                      rotate_rectangle)
 from perception.grasp_maps import IGNORE_CLASS, filled_region
 from perception.grasp_rectangle import GraspRectangle
 from perception.network_input import prepare_network_input
@@ -150,3 +151,31 @@ def test_a_rotated_image_point_lands_where_the_rotated_rectangle_says():
 def test_an_empty_dataset_is_refused_with_a_clear_error():
     with pytest.raises(EmptyDatasetError, match="no sample"):
         GraspDataset([], train=True)
+
+
+def jitter_step_by_step(rgb, aug):
+    """The definition: brightness, then contrast about the mean grey, then saturation toward each pixel's grey."""
+    luma = np.array([0.299, 0.587, 0.114])
+    x = rgb.astype(np.float64) * aug.brightness
+    mean_grey = (x @ luma).mean()
+    x = (x - mean_grey) * aug.contrast + mean_grey
+    grey = (x @ luma)[..., None]
+    x = grey + (x - grey) * aug.saturation
+    return np.clip(np.rint(x), 0, 255).astype(np.uint8)
+
+
+def test_colour_jitter_is_brightness_then_contrast_then_saturation():
+    rng = np.random.default_rng(4)
+    rgb = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    for b, c, s in [(1.2, 1.0, 1.0), (1.0, 0.8, 1.0), (1.0, 1.0, 1.2), (0.85, 1.15, 0.8), (1.2, 0.8, 1.2)]:
+        aug = Augmentation(brightness=b, contrast=c, saturation=s)
+        got = jitter_colour(rgb, aug).astype(int)
+        expected = jitter_step_by_step(rgb, aug).astype(int)
+        assert np.abs(got - expected).max() <= 1 and (got != expected).mean() < 0.01
+        assert not np.array_equal(got, rgb)
+    assert jitter_colour(rgb, Augmentation()) is rgb
+
+
+def test_channel_means_are_exact():
+    rgb = np.random.default_rng(1).integers(0, 256, (37, 53, 3), dtype=np.uint8)
+    np.testing.assert_array_equal(channel_means(rgb), rgb.reshape(-1, 3).astype(np.float64).mean(axis=0))
