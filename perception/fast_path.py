@@ -4,6 +4,9 @@ channels_last).
 On CPUs with AVX-512 bf16 / AMX the fast path is several times faster than fp32 (REFERENCE.md section 7).
 Elsewhere, AVX-512 CPUs without bf16 included (oneDNN emulates bf16 there, slower than fp32),
 `resolve_precision("auto")` picks fp32.
+
+Training may also run on a CUDA GPU (`resolve_device`); there "fast" is bf16 autocast on the GPU and
+"auto" picks it when the GPU supports bf16. Inference in the cell stays on the CPU.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from pathlib import Path
 import torch
 
 PRECISIONS = ("auto", "fast", "fp32")
+DEVICES = ("cpu", "cuda", "auto")
 
 
 #: /proc/cpuinfo flags of CPUs that run bfloat16 arithmetic in hardware (x86: AVX-512 bf16, AMX; Arm: BF16).
@@ -40,11 +44,34 @@ def bf16_supported(cpuinfo_text: str | None = None) -> bool:
     return any(flag in flags for flag in NATIVE_BF16_FLAGS)
 
 
-def resolve_precision(precision: str) -> str:
-    """"fast" or "fp32" for a requested precision ("auto" picks fast when the CPU supports bf16)."""
+def resolve_device(name: str | torch.device = "cpu") -> torch.device:
+    """The torch device for "cpu", "cuda", "cuda:N" or "auto" (CUDA when there is a GPU, else the CPU).
+
+    Raises ValueError for an unknown name and RuntimeError when CUDA is asked for but not available.
+    """
+    if isinstance(name, torch.device):
+        name = str(name)
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name != "cpu" and not (name == "cuda" or (name.startswith("cuda:") and name[5:].isdigit())):
+        raise ValueError(f"device must be one of {', '.join(DEVICES)} or cuda:N, got {name!r}")
+    device = torch.device(name)
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise RuntimeError(f"device {name!r}: this torch build or machine has no CUDA GPU "
+                               f"(torch {torch.__version__}, CUDA build: {torch.version.cuda is not None})")
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            raise RuntimeError(f"device {name!r}: only {torch.cuda.device_count()} CUDA device(s) here")
+    return device
+
+
+def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str:
+    """"fast" or "fp32" for a requested precision ("auto" picks fast when the device computes bf16 natively)."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
     if precision == "auto":
+        if torch.device(device).type == "cuda":
+            return "fast" if torch.cuda.is_bf16_supported() else "fp32"
         return "fast" if bf16_supported() else "fp32"
     return precision
 
@@ -64,8 +91,8 @@ def prepare_input(x: torch.Tensor) -> torch.Tensor:
     return x.contiguous(memory_format=torch.channels_last)
 
 
-def autocast(precision: str) -> contextlib.AbstractContextManager:
-    """bf16 autocast for "fast", a no-op for "fp32"."""
+def autocast(precision: str, device: torch.device | str = "cpu") -> contextlib.AbstractContextManager:
+    """bf16 autocast on `device` (CPU or CUDA) for "fast", a no-op for "fp32"."""
     if precision == "fast":
-        return torch.autocast("cpu", dtype=torch.bfloat16)
+        return torch.autocast(torch.device(device).type, dtype=torch.bfloat16)
     return contextlib.nullcontext()

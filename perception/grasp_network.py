@@ -75,12 +75,18 @@ class Prediction:
 
 
 class GraspNetwork:
-    """A trained grasp network ready for inference on the chosen precision ("auto", "fast" or "fp32")."""
+    """A trained grasp network ready for inference on the chosen precision ("auto", "fast" or "fp32").
 
-    def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto"):
+    `device` is where the model already is or is moved to (the CPU unless a training run on a GPU
+    validates with it); inputs go there and the maps come back to the CPU as numpy.
+    """
+
+    def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto",
+                 device: torch.device | str = "cpu"):
         self.config = config
-        self.precision = fast_path.resolve_precision(precision)
-        self.model = fast_path.prepare_model(model.eval())
+        self.device = fast_path.resolve_device(device)
+        self.precision = fast_path.resolve_precision(precision, self.device)
+        self.model = fast_path.prepare_model(model.eval().to(self.device))
 
     @classmethod
     def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None) -> "GraspNetwork":
@@ -90,9 +96,9 @@ class GraspNetwork:
     @torch.inference_mode()
     def forward(self, x: torch.Tensor) -> dict[str, np.ndarray]:
         """Raw output maps (float32 numpy, (B, C, S, S)) of a batch of network inputs (B, 4, S, S)."""
-        with fast_path.autocast(self.precision):
-            out = self.model(fast_path.prepare_input(x))
-        return {k: v.float().contiguous().numpy() for k, v in out.items()}
+        with fast_path.autocast(self.precision, self.device):
+            out = self.model(fast_path.prepare_input(x.to(self.device)))
+        return {k: v.float().contiguous().cpu().numpy() for k, v in out.items()}
 
     def predict(self, rgb: np.ndarray, depth_m: np.ndarray, *, center_uv: tuple[float, float] | None = None,
                 crop_px: int | None = None) -> Prediction:

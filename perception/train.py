@@ -13,7 +13,9 @@ optimiser state: `--resume` continues a run exactly where it stopped. At the end
 OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.card.md.
 
 The same command with the same seed gives the same weights (batch order, augmentation and
-initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count).
+initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count). `--device cuda`
+trains on a GPU (data loading stays on the CPU, in --workers processes); GPU kernels are not bit-exact
+across runs, so a GPU run is reproducible only up to their rounding.
 """
 
 from __future__ import annotations
@@ -74,6 +76,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="weight of the class term of Eq. 9 (default: %(default)s)")
     p.add_argument("--background-weight", type=float, default=LossWeights().background_class,
                    help="weight of background pixels inside the class cross entropy (default: %(default)s)")
+    p.add_argument("--device", default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
+                   help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
@@ -91,6 +95,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--lr must be > 0")
     if args.out is None:
         args.out = Path("runs") / args.model
+    try:
+        args.device = fast_path.resolve_device(args.device)
+    except (ValueError, RuntimeError) as exc:
+        p.error(f"--device: {exc}")
     return args
 
 
@@ -228,10 +236,18 @@ def model_card(metrics: dict) -> str:
 
 
 
+def machine_description(device: torch.device) -> str:
+    """What trained: the CPU and its thread count, or the GPU's name."""
+    if device.type == "cuda":
+        return f"{torch.cuda.get_device_name(device)} GPU ({platform.machine()} host)"
+    return f"{platform.machine()} CPU, {torch.get_num_threads()} threads"
+
+
 def train(args: argparse.Namespace) -> dict:
     if args.threads:
         torch.set_num_threads(args.threads)
-    precision = fast_path.resolve_precision(args.precision)
+    device = fast_path.resolve_device(args.device)
+    precision = fast_path.resolve_precision(args.precision, device)
     out: Path = args.out
     lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
     out.mkdir(parents=True, exist_ok=True)
@@ -254,7 +270,7 @@ def train(args: argparse.Namespace) -> dict:
 
     torch.manual_seed(args.seed)
     config = ModelConfig(name=args.model)
-    model = fast_path.prepare_model(build_model(config))
+    model = fast_path.prepare_model(build_model(config).to(device))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
@@ -291,7 +307,7 @@ def train(args: argparse.Namespace) -> dict:
     bar = tqdm(total=args.steps, initial=state["step"], desc=f"train {args.model}", unit="step", disable=not progress)
 
     def validate() -> dict:
-        net = GraspNetwork(model, config, precision=precision)
+        net = GraspNetwork(model, config, precision=precision, device=device)
         result = evaluate_network(net, val_ds, progress=progress, desc="validate")
         model.train()
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
@@ -307,11 +323,12 @@ def train(args: argparse.Namespace) -> dict:
         train_ds.set_epoch(epoch)
         loader = DataLoader(Subset(train_ds, order.tolist()), batch_size=args.batch_size, shuffle=False,
                             num_workers=args.workers, collate_fn=collate_grasp_batch, drop_last=True,
-                            persistent_workers=False)
+                            persistent_workers=False, pin_memory=device.type == "cuda")
         for batch in loader:
-            with fast_path.autocast(precision):
-                outputs = model(fast_path.prepare_input(batch["input"]))
-            loss, parts_loss = grasp_loss(outputs, batch["targets"], weights,
+            targets = {k: v.to(device, non_blocking=True) for k, v in batch["targets"].items()}
+            with fast_path.autocast(precision, device):
+                outputs = model(fast_path.prepare_input(batch["input"].to(device, non_blocking=True)))
+            loss, parts_loss = grasp_loss(outputs, targets, weights,
                                           sparsity_penalty=sparsity() if sparsity is not None else None)
             if not math.isfinite(float(loss.detach())):
                 raise PerceptionError(f"the loss became {float(loss)} at step {state['step']}; try a lower --lr")
@@ -353,7 +370,7 @@ def train(args: argparse.Namespace) -> dict:
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
-        "machine": f"{platform.machine()} CPU, {torch.get_num_threads()} threads", "date": time.strftime("%Y-%m-%d"),
+        "machine": machine_description(device), "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
         "validations": state["validations"], "final_loss": state["history"][-1] if state["history"] else None,
     }

@@ -284,3 +284,21 @@ def test_the_fp32_path_in_channels_last_computes_what_plain_fp32_does():
         plain = model(x.contiguous())["quality"].numpy().copy()
     fp32 = GraspNetwork(model, ModelConfig("cegrnet"), precision="fp32").forward(x)["quality"]
     np.testing.assert_allclose(fp32, plain, rtol=1e-4, atol=1e-5)
+
+
+def test_devices_resolve_or_are_refused_clearly():
+    assert fast_path.resolve_device("cpu") == torch.device("cpu")
+    assert fast_path.resolve_device(torch.device("cpu")) == torch.device("cpu")
+    assert fast_path.resolve_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ValueError, match="device must be"):
+        fast_path.resolve_device("gpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(RuntimeError, match="no CUDA GPU"):
+            fast_path.resolve_device("cuda")
+        assert fast_path.resolve_precision("auto", "cpu") == ("fast" if fast_path.bf16_supported() else "fp32")
+
+
+def test_training_on_a_device_that_is_not_there_is_a_usage_error(tiny_dataset, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        _train(tiny_dataset, tmp_path / "run", 2, extra=("--device", "tpu"))
+    assert exit_info.value.code == 2 and "--device" in capsys.readouterr().err
