@@ -302,3 +302,19 @@ def test_training_on_a_device_that_is_not_there_is_a_usage_error(tiny_dataset, t
     with pytest.raises(SystemExit) as exit_info:
         _train(tiny_dataset, tmp_path / "run", 2, extra=("--device", "tpu"))
     assert exit_info.value.code == 2 and "--device" in capsys.readouterr().err
+
+
+def test_the_training_benchmark_times_loading_and_a_step_and_estimates_a_run(tiny_dataset, tmp_path, capsys):
+    from perception import benchmark_training
+
+    out = tmp_path / "bench.json"
+    assert benchmark_training.main(["--data", str(tiny_dataset), "--batch-size", "2", "--items", "2", "--repeats", "1",
+                                    "--steps", "100", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["loader"]["ms_median"] > 0 and result["precisions"]["fp32"]["s_median"] > 0
+    fp32 = result["precisions"]["fp32"]
+    per_step_s = max(fp32["s_median"], 2 * result["loader"]["ms_mean"] / 1e3)
+    assert fp32["estimated_run_min"] == pytest.approx(100 * per_step_s / 60)
+    assert "s per step of 2" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        benchmark_training.main(["--data", str(tiny_dataset), "--device", "tpu"])
