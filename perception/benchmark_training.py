@@ -73,7 +73,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--data", type=Path, required=True, help="dataset root (its training part is used)")
     p.add_argument("--model", choices=MODEL_NAMES, default="cegrnet", help="network (default: cegrnet)")
-    p.add_argument("--device", default="cpu", metavar="{cpu,cuda,cuda:N,auto}", help="where the steps run (default: cpu)")
+    p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
+                   help="where the steps run (default: cpu)")
     p.add_argument("--batch-size", type=int, default=8, help="images per step (default: 8)")
     p.add_argument("--items", type=int, default=40, help="training items timed for the loader (default: 40)")
     p.add_argument("--repeats", type=int, default=3, help="timed optimiser steps per precision (default: 3)")
@@ -85,10 +86,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     for name in ("batch_size", "items", "repeats", "steps", "workers"):
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
-    try:
-        args.device = fast_path.resolve_device(args.device)
-    except (ValueError, RuntimeError) as exc:
-        p.error(f"--device: {exc}")
     return args
 
 

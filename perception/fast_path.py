@@ -11,6 +11,7 @@ Training may also run on a CUDA GPU (`resolve_device`); there "fast" is bf16 aut
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 from pathlib import Path
 
@@ -63,6 +64,14 @@ def resolve_device(name: str | torch.device = "cpu") -> torch.device:
         if device.index is not None and device.index >= torch.cuda.device_count():
             raise RuntimeError(f"device {name!r}: only {torch.cuda.device_count()} CUDA device(s) here")
     return device
+
+
+def device_argument(text: str) -> torch.device:
+    """`resolve_device` as an argparse `type`: a bad or missing device becomes a usage error."""
+    try:
+        return resolve_device(text)
+    except (ValueError, RuntimeError) as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str:

@@ -76,7 +76,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="weight of the class term of Eq. 9 (default: %(default)s)")
     p.add_argument("--background-weight", type=float, default=LossWeights().background_class,
                    help="weight of background pixels inside the class cross entropy (default: %(default)s)")
-    p.add_argument("--device", default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
+    p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
@@ -95,10 +95,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--lr must be > 0")
     if args.out is None:
         args.out = Path("runs") / args.model
-    try:
-        args.device = fast_path.resolve_device(args.device)
-    except (ValueError, RuntimeError) as exc:
-        p.error(f"--device: {exc}")
     return args
 
 
