@@ -27,32 +27,13 @@ def convex_polygon_mask_indices(
         (rows, cols) integer index arrays, usable as `image[rows, cols]`.
     """
     p = np.asarray(vertices_uv_px, dtype=float)
-    h, w = int(shape_hw[0]), int(shape_hw[1])
-    empty = (np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp))
     if p.ndim != 2 or p.shape[0] < 3 or p.shape[1] != 2:
         raise ValueError(f"vertices must be (N>=3, 2) (u, v) pixels, got shape {p.shape}")
-    u0 = max(int(np.ceil(p[:, 0].min() - _ON_EDGE_TOLERANCE_PX)), 0)
-    u1 = min(int(np.floor(p[:, 0].max() + _ON_EDGE_TOLERANCE_PX)), w - 1)
-    v0 = max(int(np.ceil(p[:, 1].min() - _ON_EDGE_TOLERANCE_PX)), 0)
-    v1 = min(int(np.floor(p[:, 1].max() + _ON_EDGE_TOLERANCE_PX)), h - 1)
-    if u1 < u0 or v1 < v0:
-        return empty
-    vv, uu = np.mgrid[v0:v1 + 1, u0:u1 + 1]
-    uu = uu.astype(float)
-    vv = vv.astype(float)
-    # Signed area gives the winding; a point is inside when it is on the inner side of every edge.
-    area2 = np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
-    sign = 1.0 if area2 >= 0 else -1.0
-    inside = np.ones(uu.shape, dtype=bool)
-    for a, b in zip(p, np.roll(p, -1, axis=0)):
-        edge = b - a
-        length = float(np.hypot(edge[0], edge[1]))
-        if length == 0.0:
-            continue
-        cross = (edge[0] * (vv - a[1]) - edge[1] * (uu - a[0])) / length  # signed distance, px
-        inside &= sign * cross >= -_ON_EDGE_TOLERANCE_PX
-    rows, cols = np.nonzero(inside)
-    return rows + v0, cols + u0
+    u0, u1, v0, v1 = _bounding_boxes(p[None], shape_hw)
+    if u1[0] < u0[0] or v1[0] < v0[0]:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    _, rows, cols = _pixels_inside(p[None], u0, u1, v0, v1)
+    return rows, cols
 
 
 def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int], *,
@@ -66,7 +47,7 @@ def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int],
 
     Returns:
         (H, W) int64: the highest polygon index covering the pixel, -1 where none does. The inside test is
-        the one of `convex_polygon_mask_indices`, with the same arithmetic, so the pixels are the same.
+        the one `convex_polygon_mask_indices` uses, so the pixels are the same.
     """
     p = np.asarray(vertices_uv_px, dtype=float)
     h, w = int(shape_hw[0]), int(shape_hw[1])
@@ -75,10 +56,7 @@ def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int],
     owner = np.full(h * w, -1, dtype=np.int64)
     if p.shape[0] == 0:
         return owner.reshape(h, w)
-    u0 = np.maximum(np.ceil(p[:, :, 0].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
-    u1 = np.minimum(np.floor(p[:, :, 0].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), w - 1)
-    v0 = np.maximum(np.ceil(p[:, :, 1].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
-    v1 = np.minimum(np.floor(p[:, :, 1].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), h - 1)
+    u0, u1, v0, v1 = _bounding_boxes(p, shape_hw)
     index = np.flatnonzero((u1 >= u0) & (v1 >= v0))
     if not len(index):
         return owner.reshape(h, w)
@@ -86,17 +64,29 @@ def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int],
     group = max(1, max_elements // window)
     for start in range(0, len(index), group):
         k = index[start:start + group]
-        _mark_owner(owner, k, p[k], u0[k], u1[k], v0[k], v1[k], w)
+        n, rows, cols = _pixels_inside(p[k], u0[k], u1[k], v0[k], v1[k])
+        np.maximum.at(owner, rows * w + cols, k[n])
     return owner.reshape(h, w)
 
 
-def _mark_owner(owner: np.ndarray, index: np.ndarray, p: np.ndarray, u0: np.ndarray, u1: np.ndarray,
-                v0: np.ndarray, v1: np.ndarray, w: int) -> None:
-    """`np.maximum` of `index` into the flat `owner` over the pixels inside each polygon of `p` (n, M, 2)."""
+def _bounding_boxes(p: np.ndarray, shape_hw: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """Inclusive pixel bounds (u0, u1, v0, v1), each (N,), of polygons (N, M, 2), clipped to the image."""
+    h, w = int(shape_hw[0]), int(shape_hw[1])
+    u0 = np.maximum(np.ceil(p[:, :, 0].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
+    u1 = np.minimum(np.floor(p[:, :, 0].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), w - 1)
+    v0 = np.maximum(np.ceil(p[:, :, 1].min(axis=1) - _ON_EDGE_TOLERANCE_PX).astype(np.int64), 0)
+    v1 = np.minimum(np.floor(p[:, :, 1].max(axis=1) + _ON_EDGE_TOLERANCE_PX).astype(np.int64), h - 1)
+    return u0, u1, v0, v1
+
+
+def _pixels_inside(p: np.ndarray, u0: np.ndarray, u1: np.ndarray, v0: np.ndarray,
+                   v1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(polygon, row, column) of every pixel centre inside polygons (n, M, 2) with non-empty bounds."""
     du, dv = int((u1 - u0).max() + 1), int((v1 - v0).max() + 1)
     uu = (u0[:, None, None] + np.arange(du)[None, None, :]).astype(float)  # (n, 1, du)
     vv = (v0[:, None, None] + np.arange(dv)[None, :, None]).astype(float)  # (n, dv, 1)
     inside = (uu <= u1[:, None, None]) & (vv <= v1[:, None, None])         # (n, dv, du)
+    # Signed area gives the winding; a point is inside when it is on the inner side of every edge.
     area2 = np.sum(p[:, :, 0] * np.roll(p[:, :, 1], -1, axis=1) - np.roll(p[:, :, 0], -1, axis=1) * p[:, :, 1], axis=1)
     sign = np.where(area2 >= 0, 1.0, -1.0)[:, None, None]
     nxt = np.roll(p, -1, axis=1)
@@ -105,11 +95,10 @@ def _mark_owner(owner: np.ndarray, index: np.ndarray, p: np.ndarray, u0: np.ndar
         length = np.hypot(edge[:, 0], edge[:, 1])
         safe = np.where(length == 0.0, 1.0, length)[:, None, None]
         cross = (edge[:, 0, None, None] * (vv - a[:, 1, None, None])
-                 - edge[:, 1, None, None] * (uu - a[:, 0, None, None])) / safe
+                 - edge[:, 1, None, None] * (uu - a[:, 0, None, None])) / safe  # signed distance, px
         inside &= (sign * cross >= -_ON_EDGE_TOLERANCE_PX) | (length == 0.0)[:, None, None]
     n, rows, cols = np.nonzero(inside)
-    flat = (rows + v0[n]) * w + (cols + u0[n])
-    np.maximum.at(owner, flat, index[n])
+    return n, rows + v0[n], cols + u0[n]
 
 
 def convex_polygon_mask(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int]) -> np.ndarray:
