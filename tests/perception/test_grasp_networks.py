@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -318,3 +322,15 @@ def test_the_training_benchmark_times_loading_and_a_step_and_estimates_a_run(tin
     assert "s per step of 2" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         benchmark_training.main(["--data", str(tiny_dataset), "--device", "tpu"])
+
+
+def test_the_lent_gpu_script_is_valid_bash_and_stops_before_training_when_the_budget_is_spent(tiny_dataset, tmp_path):
+    script = Path(__file__).resolve().parents[2] / "perception" / "train_on_lent_gpu.sh"
+    assert subprocess.run(["bash", "-n", str(script)]).returncode == 0
+    env = {**os.environ, "OUT": str(tmp_path / "out"), "DATA": str(tiny_dataset), "DEVICE": "cpu", "BUDGET_S": "1",
+           "PYTHON": sys.executable, "WHEELS": str(tmp_path / "no_wheels")}
+    done = subprocess.run(["bash", str(script)], env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    log = (tmp_path / "out" / "log.txt").read_text()
+    assert f"dataset {tiny_dataset} ready" in log and "no training" in log
+    assert not (tmp_path / "out" / "cegrnet.pt").exists()
