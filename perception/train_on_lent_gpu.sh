@@ -2,14 +2,16 @@
 # One call of the workplace's `device` tool: make the dataset, train CE-GR-NET for as many steps as the time
 # budget allows, evaluate it, and leave the results in $OUT (at most 8 files come back from there).
 #
-#   bash perception/train_on_lent_gpu.sh            # on the lent machine, from the repository root
-#   DEVICE=cpu SCENES=24 BUDGET_S=240 OUT=/tmp/out bash perception/train_on_lent_gpu.sh   # a dry run here
+#   bash perception/train_on_lent_gpu.sh                     # on the lent machine (see the README)
+#   DEVICE=cpu DATA=data/cell_tune BUDGET_S=300 OUT=/tmp/out bash perception/train_on_lent_gpu.sh  # dry run
 #
-# Settings (environment): DEVICE (cuda), SCENES (2000), DATA_SEED (0), SEED (0), BUDGET_S (540: the whole
-# script, inside the tool's 600 s per command), WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the
-# shipped 2e-3 exchanges every channel, see the README), OUT ($OUT). Python packages missing there
-# (mujoco, trimesh, ...) travel as wheels in WHEELS (.whl/, see the device tool's README); they are
-# installed into /tmp/site first. Every step prints how long it took; the log is OUT/log.txt.
+# Settings (environment): DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
+# dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
+# WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
+# README), OUT ($OUT). Python packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS
+# (.whl/, see the device tool's README); they are installed into /tmp/site first. A second call made at
+# once, while the machine is still warm, finds the dataset and continues the run (--resume, one more
+# cosine stage). Each step prints the seconds since the start; the log is OUT/log.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start_s=$SECONDS
@@ -44,7 +46,7 @@ fi
 say "dataset $DATA ready"
 
 if (( BUDGET_S - (SECONDS - start_s) < 180 )); then
-  say "less than 180 s of the budget left after the dataset: no training (a later call finds the dataset if the machine is still warm)"
+  say "less than 180 s of the budget left after the dataset: no training (a call made while the machine is still warm finds the dataset)"
   exit 0
 fi
 "$PYTHON" -m perception.benchmark_training --data "$DATA" --device "$DEVICE" --workers "$WORKERS" \
@@ -61,11 +63,17 @@ print(max(1, int(train_s / (1.3 * max(step_s, loader_s)))))
 EOF
 )
 val_every=$(( steps / 8 > 0 ? steps / 8 : 1 ))
-say "training $steps steps (validation every $val_every)"
+# A call made while the machine is still warm finds the dataset and the run, and continues the run.
+resume=(); done_steps=0
+if [ -f "$RUN/last.pt" ]; then
+  done_steps=$("$PYTHON" -c 'import sys, torch; print(torch.load(sys.argv[1], map_location="cpu", weights_only=True)["state"]["step"])' "$RUN/last.pt")
+  resume=(--resume)
+fi
+say "training $steps steps from step $done_steps (validation every $val_every)"
 
 # The timeout keeps the evaluation and the copies inside the budget; checkpoints are written at each validation.
 timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
-  "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$steps" --seed "$SEED" \
+  "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
     --sparsity "$SPARSITY" --quiet || say "training stopped early (exit $?)"
 say "training done"
