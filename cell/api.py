@@ -7,12 +7,17 @@
 For finer control: `cell = build_cell(config)`, `planner = make_planner("oracle")`,
 `episode = Episode(cell, planner, EpisodeConfig(...))` (or `build_episode(config, EpisodeConfig(...))`),
 then `episode.step()` per physics step, or `episode.run()`; `cell.observe()` renders the camera at any time.
-The browser view of a live episode: `cell.viewer.live.LiveSession`.
+The browser view of a live episode: `cell.viewer.live.LiveSession`. Several seeded episodes side by side:
+`run_episodes([(config, episode), ...], jobs=2)`.
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from cell.config import CellConfig
@@ -22,7 +27,7 @@ from cell.planners import make_planner
 from cell.world import STREAM_APPEARANCE, Cell, build_cell, stream_rng
 
 __all__ = ["CellConfig", "EpisodeConfig", "Episode", "EpisodeSummary", "Cell", "build_cell", "build_episode",
-           "make_planner", "run_episode"]
+           "make_planner", "run_episode", "run_episodes"]
 
 
 def build_episode(config: CellConfig, episode: EpisodeConfig, *, events_path: Path | None = None) -> Episode:
@@ -84,3 +89,43 @@ def run_episode(config: CellConfig, episode: EpisodeConfig, *, out_dir: Path | s
     if out is not None:
         (out / "summary.json").write_text(json.dumps(summary.to_dict(), indent=2))
     return summary
+
+
+def _run_in_process(config: CellConfig, episode: EpisodeConfig, out_dir: Path | None, threads: int) -> EpisodeSummary:
+    import torch
+
+    torch.set_num_threads(threads)
+    return run_episode(config, episode, out_dir=out_dir)
+
+
+def run_episodes(runs: Sequence[tuple[CellConfig, EpisodeConfig]], *, jobs: int = 1,
+                 out_dirs: Sequence[Path | None] | None = None,
+                 on_done: Callable[[], None] | None = None) -> list[EpisodeSummary]:
+    """The summaries of `runs` (config, episode pairs), in their order, `jobs` episodes at a time.
+
+    With jobs > 1 each episode runs in its own (spawned) process with cpu_count // jobs torch threads.
+    Each episode is seeded, so its figures are those of a sequential run, except the wall-clock ones
+    (perception ms, real-time factor), which then measure a machine shared `jobs` ways. `out_dirs[i]`
+    receives run i's summary.json and events.jsonl; `on_done()` is called as each episode ends.
+    """
+    if jobs < 1:
+        raise ValueError(f"jobs must be >= 1, got {jobs}")
+    dirs = list(out_dirs) if out_dirs is not None else [None] * len(runs)
+    if len(dirs) != len(runs):
+        raise ValueError(f"{len(dirs)} out_dirs for {len(runs)} runs")
+    for _, episode in runs:
+        make_planner(episode.planner)  # an unknown planner is refused before any episode starts
+    done = on_done or (lambda: None)
+    if jobs == 1 or len(runs) < 2:
+        summaries = []
+        for (config, episode), out_dir in zip(runs, dirs):
+            summaries.append(run_episode(config, episode, out_dir=out_dir))
+            done()
+        return summaries
+    threads = max(1, (os.cpu_count() or 1) // jobs)
+    with ProcessPoolExecutor(min(jobs, len(runs)), mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_run_in_process, config, episode, out_dir, threads)
+                   for (config, episode), out_dir in zip(runs, dirs)]
+        for f in futures:
+            f.add_done_callback(lambda _: done())
+        return [f.result() for f in futures]

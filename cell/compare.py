@@ -15,16 +15,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
-import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from tqdm import tqdm
 
 import cell  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
-from cell.api import run_episode
+from cell.api import run_episodes
 from cell.cli import keep_nominal_appearance, user_errors
 from cell.config import CellConfig
 from cell.episode import EpisodeConfig
@@ -79,13 +76,8 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
     return "\n".join(lines)
 
 
-def run_one(planner: str, seed: int, args: argparse.Namespace, targets: tuple[str, ...] | None,
-            threads: int | None = None) -> dict:
-    """The summary (dict) of one episode of `planner` with `seed`, written to OUT/planner_sSEED/."""
-    if threads is not None:
-        import torch
-
-        torch.set_num_threads(threads)
+def cell_config(seed: int, args: argparse.Namespace) -> CellConfig:
+    """The cell of one episode with `seed`, as the command line sets it."""
     cfg = CellConfig(seed=seed)
     cfg.conveyor.speed_mps = args.conveyor_speed
     cfg.camera.depth_noise_std_m = args.depth_noise
@@ -93,8 +85,7 @@ def run_one(planner: str, seed: int, args: argparse.Namespace, targets: tuple[st
     if args.no_randomize:
         keep_nominal_appearance(cfg)
     cfg.validate()
-    return run_episode(cfg, EpisodeConfig(planner=planner, objects=args.objects, targets=targets),
-                       out_dir=Path(args.out) / f"{planner}_s{seed}", progress=False).to_dict()
+    return cfg
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -130,18 +121,11 @@ def main(argv: list[str] | None = None) -> int:
         rows, results = [], {}
         runs = [(p, s) for p in planners for s in seeds]
         bar = tqdm(total=len(runs), desc="episodes", unit="episode", disable=not sys.stderr.isatty())
-        if args.jobs == 1:
-            summaries = []
-            for planner, seed in runs:
-                summaries.append(run_one(planner, seed, args, targets))
-                bar.update(1)
-        else:
-            threads = max(1, (os.cpu_count() or 1) // args.jobs)
-            with ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-                futures = [pool.submit(run_one, p, s, args, targets, threads) for p, s in runs]
-                for f in futures:
-                    f.add_done_callback(lambda _: bar.update(1))
-                summaries = [f.result() for f in futures]
+        episodes = [(cell_config(s, args), EpisodeConfig(planner=p, objects=args.objects, targets=targets))
+                    for p, s in runs]
+        out_dirs = [out / f"{p}_s{s}" for p, s in runs]
+        summaries = [s.to_dict() for s in run_episodes(episodes, jobs=args.jobs, out_dirs=out_dirs,
+                                                       on_done=lambda: bar.update(1))]
         bar.close()
         for (planner, seed), d in zip(runs, summaries):
             results.setdefault(planner, []).append(d)

@@ -50,3 +50,15 @@ def test_episodes_run_in_parallel_processes_give_the_figures_of_a_sequential_run
     keys = ("seed", "attempts", "grasp_successes", "placed", "sorted_correct", "targets_seen", "sim_seconds")
     one, two = (json.loads((tmp_path / d / "comparison.json").read_text())["episodes"]["oracle"] for d in ("one", "two"))
     assert [{k: s[k] for k in keys} for s in one] == [{k: s[k] for k in keys} for s in two]
+
+
+def test_run_episodes_refuses_bad_arguments_before_any_episode_runs():
+    from cell.api import CellConfig, EpisodeConfig, run_episodes
+
+    runs = [(CellConfig(seed=0), EpisodeConfig(planner="oracle", objects=1))]
+    with pytest.raises(ValueError, match="jobs"):
+        run_episodes(runs, jobs=0)
+    with pytest.raises(ValueError, match="out_dirs"):
+        run_episodes(runs, out_dirs=[])
+    with pytest.raises(ConfigError, match="unknown planner"):
+        run_episodes([*runs, (CellConfig(seed=1), EpisodeConfig(planner="nope"))], jobs=2)
