@@ -8,7 +8,7 @@ the picks of two seeded episodes together (10 to 20 picks an episode; one pick m
 
 import pytest
 
-from cell.api import CellConfig, EpisodeConfig, run_episodes
+from cell.api import CellConfig, EpisodeConfig, run_episode
 from cell.waste import CATEGORIES
 
 pytestmark = pytest.mark.success_rate
@@ -17,17 +17,13 @@ GRASP_SUCCESS_TARGET = 0.90
 SORT_ACCURACY_TARGET = 0.95
 
 
-def _episodes(seeds: tuple[int, ...], *, objects: int = 20, depth_noise_m: float = 0.0, missing_depth: float = 0.0,
-              targets: tuple[str, ...] | None = None):
-    runs = []
-    for seed in seeds:
-        cfg = CellConfig(seed=seed)
-        cfg.conveyor.speed_mps = 0.1
-        cfg.camera.depth_noise_std_m = depth_noise_m
-        cfg.camera.missing_depth_fraction = missing_depth
-        runs.append((cfg, EpisodeConfig(planner="cegrnet", objects=objects, targets=targets)))
-    # Two at a time, in two processes: the same figures as one after the other (each episode is seeded).
-    return run_episodes(runs, jobs=2)
+def _episode(seed: int, *, objects: int = 20, depth_noise_m: float = 0.0, missing_depth: float = 0.0,
+             targets: tuple[str, ...] | None = None):
+    cfg = CellConfig(seed=seed)
+    cfg.conveyor.speed_mps = 0.1
+    cfg.camera.depth_noise_std_m = depth_noise_m
+    cfg.camera.missing_depth_fraction = missing_depth
+    return run_episode(cfg, EpisodeConfig(planner="cegrnet", objects=objects, targets=targets))
 
 
 def _report(summaries) -> str:
@@ -36,7 +32,7 @@ def _report(summaries) -> str:
 
 @pytest.fixture(scope="module")
 def sorting_episodes():
-    return _episodes((0, 1))
+    return [_episode(seed) for seed in (0, 1)]
 
 
 def test_the_cell_grasps_and_sorts_waste_it_sees_with_its_own_camera(sorting_episodes):
@@ -52,7 +48,7 @@ def test_the_cell_grasps_and_sorts_waste_it_sees_with_its_own_camera(sorting_epi
 def test_grasping_survives_depth_noise_missing_depth_and_randomised_lighting():
     # Lighting, belt and object colours and the camera pose are randomised from the seed by default. Every
     # category is a target, so that grasp success is measured on more picks than the recyclables give.
-    episodes = _episodes((2, 3), depth_noise_m=0.002, missing_depth=0.02, targets=CATEGORIES)
+    episodes = [_episode(seed, depth_noise_m=0.002, missing_depth=0.02, targets=CATEGORIES) for seed in (2, 3)]
     for s in episodes:
         assert s.attempts >= 6, f"only {s.attempts} attempts: {dict(s.failures)}"
     rate = sum(s.grasp_successes for s in episodes) / sum(s.attempts for s in episodes)

@@ -23,6 +23,15 @@ from perception.camera_geometry import project_points
 DURATION_S = 12.0
 
 
+def _wait_for(condition, timeout_s: float) -> bool:
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        if condition():
+            return True
+        time.sleep(0.05)
+    return False
+
+
 def _summary_numbers(s) -> dict:
     d = s.to_dict()
     for k in ("wall_seconds", "real_time_factor", "planner_ms_median", "timing_ms_median"):
@@ -231,13 +240,15 @@ def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_the_plann
     thread.start()
     try:
         url = f"ws://127.0.0.1:{session.view.port}"
+        # The first steps render the camera and plan for the first time: wait for the clock to run.
+        assert _wait_for(lambda: session.episode.cell.time_s > 0.5, 60), "the episode did not start"
         for _ in range(2):  # connect, take the scene, drop without a goodbye
             ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"], open_timeout=20, max_size=None)
             ws.recv(timeout=20)
             ws.socket.close()
             t0 = session.episode.cell.time_s
-            time.sleep(1.0)
-            assert session.episode.cell.time_s > t0 + 0.3, "the episode stopped after a browser dropped"
+            assert _wait_for(lambda: session.episode.cell.time_s > t0 + 0.3, 20), \
+                "the episode stopped after a browser dropped"
         session.requests.set("planner", "cegrnet")
         deadline = time.time() + 30
         while "planner `cegrnet`" not in session.controls.message and time.time() < deadline:
