@@ -113,8 +113,8 @@ def run_episodes(runs: Sequence[tuple[CellConfig, EpisodeConfig]], *, jobs: int 
     dirs = list(out_dirs) if out_dirs is not None else [None] * len(runs)
     if len(dirs) != len(runs):
         raise ValueError(f"{len(dirs)} out_dirs for {len(runs)} runs")
-    for _, episode in runs:
-        make_planner(episode.planner)  # an unknown planner is refused before any episode starts
+    for name in dict.fromkeys(episode.planner for _, episode in runs):
+        make_planner(name)  # an unknown planner is refused before any episode starts
     done = on_done or (lambda: None)
     if jobs == 1 or len(runs) < 2:
         summaries = []

@@ -19,17 +19,9 @@ from cell.viewer.overlays import CHOSEN_RGB, GraspOverlay, compose_camera_images
 from cell.waste import CATEGORIES
 from cell.world import build_cell
 from perception.camera_geometry import project_points
+from tests.cell.waiting import wait_until
 
 DURATION_S = 12.0
-
-
-def _wait_for(condition, timeout_s: float) -> bool:
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        if condition():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def _summary_numbers(s) -> dict:
@@ -241,14 +233,14 @@ def test_a_browser_connection_that_drops_mid_episode_stops_nothing_and_the_plann
     try:
         url = f"ws://127.0.0.1:{session.view.port}"
         # The first steps render the camera and plan for the first time: wait for the clock to run.
-        assert _wait_for(lambda: session.episode.cell.time_s > 0.5, 60), "the episode did not start"
+        wait_until(lambda: session.episode.cell.time_s > 0.5, 60, "the episode's clock to start")
         for _ in range(2):  # connect, take the scene, drop without a goodbye
             ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"], open_timeout=20, max_size=None)
             ws.recv(timeout=20)
             ws.socket.close()
             t0 = session.episode.cell.time_s
-            assert _wait_for(lambda: session.episode.cell.time_s > t0 + 0.3, 20), \
-                "the episode stopped after a browser dropped"
+            wait_until(lambda: session.episode.cell.time_s > t0 + 0.3, 20,
+                       "the episode's clock to run on after a browser dropped")
         session.requests.set("planner", "cegrnet")
         deadline = time.time() + 30
         while "planner `cegrnet`" not in session.controls.message and time.time() < deadline:

@@ -11,22 +11,13 @@ import numpy as np
 import pytest
 
 from cell.api import CellConfig, EpisodeConfig
+from tests.cell.waiting import wait_until
 
 CHROMIUM = shutil.which("chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"]
 VIEWPORT = {"width": 1024, "height": 640}
 """Small enough for software WebGL (SwiftShader) to keep up on two cores."""
-
-
-def wait_until(condition, timeout_s: float, what: str, *, poll_s: float = 0.3):
-    deadline = time.time() + timeout_s
-    while time.time() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(poll_s)
-    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
 @pytest.fixture(scope="module")
