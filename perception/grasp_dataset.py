@@ -17,7 +17,8 @@ One item, for a `GraspSample`:
     3. the network input comes from `perception.network_input.prepare_network_input`, the function
        inference uses (same crop, same `preprocess_rgb` / `preprocess_depth`); rectangles are mapped
        into the crop with its `CropTransform.rectangle_to_crop` and rasterised by
-       `grasp_maps.rectangles_to_maps` at out_px x out_px (width normalised by WIDTH_NORMALISER_PX).
+       `grasp_maps.rectangles_to_maps` at out_px x out_px (width normalised by WIDTH_NORMALISER_PX),
+       with its `overlap` rule (`label_overlap`, default "later").
 Validation (`train=False`) applies no augmentation at all (REFERENCE.md section 2, bug c).
 
 Item (a dict): "input" float32 (4, S, S) = RGB (3) then depth (1), each in [-1, 1]; "rgb" (3, S, S);
@@ -44,7 +45,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from perception.exceptions import EmptyDatasetError
 from perception.formats.sample import GraspSample
-from perception.grasp_maps import rectangles_to_maps
+from perception.grasp_maps import OVERLAP_RULES, rectangles_to_maps
 from perception.grasp_rectangle import GraspRectangle
 from perception.network_input import prepare_network_input
 
@@ -229,17 +230,22 @@ class GraspDataset(Dataset):
         crop_px: crop side in camera pixels before resizing; None = the shorter image side.
         crop_center: "image" or "grasps".
         augmentation: ranges of the training augmentation.
+        label_overlap: owner of pixels that overlapping labels share ("later" or "narrowest"; see
+            `perception.grasp_maps`). Only the maps change; the rectangles the metric uses do not.
     """
 
     def __init__(
         self, samples: Sequence[GraspSample], *, train: bool, seed: int = 0, out_px: int = NETWORK_INPUT_PX,
         crop_px: int | None = None, crop_center: str = "image", augmentation: AugmentationConfig = AugmentationConfig(),
+        label_overlap: str = "later",
     ) -> None:
         if len(samples) == 0:
             raise EmptyDatasetError("GraspDataset", "no sample given (an empty list of samples)",
                                     hint="check the dataset root and that the split part is not empty")
         if crop_center not in ("image", "grasps"):
             raise ValueError(f"crop_center must be 'image' or 'grasps', got {crop_center!r}")
+        if label_overlap not in OVERLAP_RULES:
+            raise ValueError(f"label_overlap must be one of {OVERLAP_RULES}, got {label_overlap!r}")
         self.samples = samples
         self.train = bool(train)
         self.seed = int(seed)
@@ -247,6 +253,7 @@ class GraspDataset(Dataset):
         self.crop_px = crop_px
         self.crop_center = crop_center
         self.augmentation = augmentation
+        self.label_overlap = label_overlap
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -275,7 +282,7 @@ class GraspDataset(Dataset):
                                                                 self.augmentation_for(index))
         net = prepare_network_input(rgb, depth, center_uv=center, crop_px=crop_px, out_px=self.out_px)
         crop_rects = [net.transform.rectangle_to_crop(r) for r in rects]
-        maps = rectangles_to_maps(crop_rects, (self.out_px, self.out_px))
+        maps = rectangles_to_maps(crop_rects, (self.out_px, self.out_px), overlap=self.label_overlap)
         rgb_t = torch.from_numpy(np.ascontiguousarray(net.rgb))
         depth_t = torch.from_numpy(np.ascontiguousarray(net.depth))
         return {

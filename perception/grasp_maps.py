@@ -8,7 +8,12 @@ get:
     width    = width_to_map(width_px) = clip(width_px / WIDTH_NORMALISER_PX, 0, 1), 0 elsewhere
     class_id = the rectangle's category (uint8); BACKGROUND_CLASS (0) elsewhere; IGNORE_CLASS (255)
                for rectangles of unknown category (-1), to be ignored by the class loss.
-Where rectangles overlap, the one of higher quality wins; among equal qualities the later one wins.
+Where rectangles overlap, the one of higher quality wins; among equal qualities `overlap` decides:
+    "later"     the later rectangle in the list wins (the order the labeller wrote them in);
+    "narrowest" the rectangle with the smaller opening wins, then the later one. The labeller's order
+                follows world yaw, which the image does not show, so with "later" the short-side and the
+                long-side grasp of a box win the box's centre by turns; "narrowest" makes that choice a
+                function of what the camera sees.
 
 Maps are built at the resolution the network sees (224 x 224 after `crop_and_resize`), which is the
 resolution `WIDTH_NORMALISER_PX` refers to.
@@ -31,6 +36,8 @@ WIDTH_NORMALISER_PX = 150.0
 IGNORE_CLASS = 255
 #: Fraction of the opening that the filled region covers, centred on the grasp.
 FILLED_FRACTION_OF_WIDTH = 1.0 / 3.0
+#: Rules for the owner of a pixel that several rectangles of equal quality cover (see the module doc).
+OVERLAP_RULES = ("later", "narrowest")
 
 
 def width_to_map(width_px: np.ndarray | float) -> np.ndarray | float:
@@ -70,11 +77,19 @@ def filled_region(rect: GraspRectangle) -> GraspRectangle:
     return rect.with_(width_px=rect.width_px * FILLED_FRACTION_OF_WIDTH)
 
 
-def rectangles_to_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int]) -> GraspMaps:
-    """Rasterise ground-truth rectangles (u, v pixels of an (H, W) image) into `GraspMaps`."""
+def rectangles_to_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int], *,
+                       overlap: str = "later") -> GraspMaps:
+    """Rasterise ground-truth rectangles (u, v pixels of an (H, W) image) into `GraspMaps`.
+
+    `overlap` ("later" or "narrowest") picks the owner among overlapping rectangles of equal quality.
+    """
     h, w = int(shape_hw[0]), int(shape_hw[1])
     if h <= 0 or w <= 0:
         raise ValueError(f"shape_hw must be positive (H, W), got {shape_hw!r}")
+    if overlap not in OVERLAP_RULES:
+        raise ValueError(f"overlap must be one of {OVERLAP_RULES}, got {overlap!r}")
+    if overlap == "narrowest":  # stable: among equal widths the later still wins
+        rects = sorted(rects, key=lambda r: -r.width_px)
     quality = np.zeros((h, w), np.float32)
     cos2 = np.zeros((h, w), np.float32)
     sin2 = np.zeros((h, w), np.float32)

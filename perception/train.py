@@ -41,11 +41,12 @@ from perception.exceptions import PerceptionError
 from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets, read_part
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
+from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_evaluation import evaluate_network
 from perception.grasp_network import GraspNetwork
 from perception.losses import LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
-from perception.weights_io import load_state_into, save_weights
+from perception.weights_io import load_state_into, read_weights_file, save_weights
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -81,6 +82,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
+    p.add_argument("--init", type=Path, default=None, metavar="WEIGHTS",
+                   help="start a new run from these weights (fine-tuning; a fresh optimiser) instead of a seeded "
+                        "initialisation; the architecture must be --model's")
+    p.add_argument("--label-overlap", choices=OVERLAP_RULES, default="later",
+                   help="owner of training-map pixels that overlapping labels share: the later label, or the one "
+                        "with the narrower opening (see perception.grasp_maps; default: later)")
     p.add_argument("--weights-out", type=Path, default=None, help="copy the best weights here at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
@@ -93,6 +100,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--val-images must be >= 1")
     if not args.lr > 0:
         p.error("--lr must be > 0")
+    if args.init is not None and args.resume:
+        p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
+    if args.init is not None and not args.init.is_file():
+        p.error(f"--init: {args.init} is not a file")
     if args.out is None:
         args.out = Path("runs") / args.model
     return args
@@ -205,6 +216,8 @@ def model_card(metrics: dict) -> str:
         *([f"The run was continued with `--resume` (stages start at steps "
            f"{', '.join(str(st['from_step']) for st in metrics['stages'])}); the commands above, run in order, "
            "give the same weights.", ""] if len(metrics["stages"]) > 1 else []),
+        *([f"The first stage started from the weights `{metrics['stages'][0]['init']}` (`--init`, a fresh "
+           "optimiser); their own card tells how they were made.", ""] if metrics["stages"][0].get("init") else []),
         "| field | value |", "|---|---|",
         f"| architecture | `{metrics['model']}`, {metrics['parameters']:,} parameters |",
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
@@ -258,7 +271,7 @@ def train(args: argparse.Namespace) -> dict:
     for e in extra:
         more = LazySamples(Path(e["data"]))
         train_samples += read_part(more, list(range(len(more))), what=f"extra scenes of {e['data']}", progress=progress)
-    train_ds = GraspDataset(train_samples, train=True, seed=args.seed)
+    train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap)
     val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]
     if not val_indices:
         raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
@@ -266,7 +279,14 @@ def train(args: argparse.Namespace) -> dict:
 
     torch.manual_seed(args.seed)
     config = ModelConfig(name=args.model)
-    model = fast_path.prepare_model(build_model(config).to(device))
+    model = build_model(config)
+    if args.init is not None:
+        init = read_weights_file(args.init)
+        if init.get("config", {}).get("name") != args.model:
+            raise PerceptionError(f"--init: {args.init} holds a {init.get('config', {}).get('name')!r} network, "
+                                  f"not --model {args.model}")
+        load_state_into(model, init["state_dict"], source=str(args.init))
+    model = fast_path.prepare_model(model.to(device))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
@@ -290,6 +310,8 @@ def train(args: argparse.Namespace) -> dict:
     state.setdefault("stages", []).append({"from_step": state["step"], "command": command,
                                            "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay,
                                            "extra_train": extra_set_records(extra),
+                                           "label_overlap": args.label_overlap,
+                                           "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
 

@@ -8,10 +8,12 @@
 # Settings (environment): DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
 # dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
-# README), OUT ($OUT). Python packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS
-# (.whl/, see the device tool's README); they are installed into /tmp/site first. A second call made at
-# once, while the machine is still warm, finds the dataset and continues the run (--resume, one more
-# cosine stage). Each step prints the seconds since the start; the log is OUT/log.txt.
+# README), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), INIT (none; a weights file to
+# start from, e.g. perception/weights/cegrnet.pt), LR (1e-3; lower it with INIT), OUT ($OUT). Python
+# packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS (.whl/, see the device tool's
+# README); they are installed into /tmp/site first. A second call made at once, while the machine is still
+# warm, finds the dataset and continues the run (--resume, one more cosine stage). Each step prints the
+# seconds since the start; the log is OUT/log.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start_s=$SECONDS
@@ -23,6 +25,9 @@ SEED=${SEED:-0}
 BUDGET_S=${BUDGET_S:-540}
 WORKERS=${WORKERS:-$(( $(nproc) > 1 ? $(nproc) - 1 : 1 ))}
 SPARSITY=${SPARSITY:-2e-4}
+LABEL_OVERLAP=${LABEL_OVERLAP:-later}
+INIT=${INIT:-}
+LR=${LR:-1e-3}
 DATA=${DATA:-/tmp/cell_gpu_${SCENES}_${DATA_SEED}}
 RUN=${RUN:-/tmp/run_cegrnet_gpu}
 PYTHON=${PYTHON:-python3}
@@ -65,6 +70,7 @@ EOF
 val_every=$(( steps / 8 > 0 ? steps / 8 : 1 ))
 # A call made while the machine is still warm finds the dataset and the run, and continues the run.
 resume=(); done_steps=0
+if [ -n "$INIT" ]; then resume=(--init "$INIT"); fi  # a new run only: --resume takes its weights from last.pt
 if [ -f "$RUN/last.pt" ]; then
   done_steps=$("$PYTHON" -c 'import sys, torch; print(torch.load(sys.argv[1], map_location="cpu", weights_only=True)["state"]["step"])' "$RUN/last.pt")
   resume=(--resume)
@@ -73,9 +79,9 @@ say "training $steps steps from step $done_steps (validation every $val_every)"
 
 # The timeout keeps the evaluation and the copies inside the budget; checkpoints are written at each validation.
 timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
-  "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" "${resume[@]}" \
+  "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
-    --sparsity "$SPARSITY" --quiet || say "training stopped early (exit $?)"
+    --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --quiet || say "training stopped early (exit $?)"
 say "training done"
 
 cp "$RUN/best.pt" "$OUT/cegrnet.pt"

@@ -11,7 +11,7 @@ from perception.formats.sample import GraspSample
 from perception.grasp_dataset import (NO_AUGMENTATION, Augmentation, AugmentationConfig, GraspDataset, channel_means,
                                       collate_grasp_batch, jitter_colour, make_data_loader, rotate_image,
                                       rotate_rectangle)
-from perception.grasp_maps import IGNORE_CLASS, filled_region
+from perception.grasp_maps import IGNORE_CLASS, filled_region, rectangles_to_maps
 from perception.grasp_rectangle import GraspRectangle
 from perception.network_input import prepare_network_input
 from perception.polygon_raster import convex_polygon_mask_indices
@@ -146,6 +146,15 @@ def test_a_rotated_image_point_lands_where_the_rotated_rectangle_says():
     v, u = np.unravel_index(np.nanargmax(out), out.shape)
     assert (u, v) == (round(moved.u_px), round(moved.v_px)) == (50, 40)  # +u turns to -v (up) on screen
     assert moved.theta_rad == pytest.approx(-math.pi / 2)  # 0 + 90 deg wraps to -90 deg (same axis)
+
+
+def test_the_label_overlap_rule_reaches_the_maps_and_a_bad_rule_is_refused():
+    sample = labelled_sample(2, 3)
+    item = GraspDataset([sample], train=False, out_px=OUT, label_overlap="narrowest")[0]
+    expected = rectangles_to_maps(item["rectangles"], (OUT, OUT), overlap="narrowest")
+    np.testing.assert_array_equal(item["targets"]["cos2"].numpy(), expected.cos2)
+    with pytest.raises(ValueError, match="label_overlap"):
+        GraspDataset([sample], train=False, label_overlap="widest")
 
 
 def test_an_empty_dataset_is_refused_with_a_clear_error():

@@ -67,3 +67,18 @@ def test_the_higher_quality_rectangle_wins_where_rectangles_overlap():
 def test_rectangles_partly_outside_the_image_are_clipped():
     maps = rectangles_to_maps([GraspRectangle((0.0, 0.0), 0.0, 30.0, 10.0)], (20, 20))
     assert maps.quality[:6, :6].all() and maps.quality.sum() == 36
+
+
+def test_the_overlap_rule_gives_shared_pixels_to_the_later_or_the_narrower_label():
+    narrow = GraspRectangle((30.0, 30.0), 0.0, 24.0, 12.0, category=2)  # cos2 = +1
+    wide = GraspRectangle((30.0, 30.0), np.pi / 2, 45.0, 12.0, category=2)  # perpendicular: cos2 = -1
+    for order in ([narrow, wide], [wide, narrow]):
+        later = rectangles_to_maps(order, (60, 60))
+        assert later.cos2[30, 30] == pytest.approx(np.cos(2 * order[-1].theta_rad), abs=1e-6)
+        narrowest = rectangles_to_maps(order, (60, 60), overlap="narrowest")
+        assert narrowest.cos2[30, 30] == pytest.approx(1.0)
+        assert narrowest.width[30, 30] == pytest.approx(width_to_map(24.0))
+    # Pixels that only the wide label covers keep its angle.
+    assert rectangles_to_maps([wide, narrow], (60, 60), overlap="narrowest").cos2[30, 30 - 6] == pytest.approx(-1.0)
+    with pytest.raises(ValueError, match="overlap"):
+        rectangles_to_maps([narrow], (60, 60), overlap="first")

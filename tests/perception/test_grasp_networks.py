@@ -214,6 +214,29 @@ def test_same_seed_same_weights_and_resume_continues_exactly(tiny_dataset, tmp_p
     assert _train(tiny_dataset, tmp_path / "a", 4) == 2
 
 
+def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys):
+    assert _train(tiny_dataset, tmp_path / "a", 2) == 0
+    start = tmp_path / "a" / "best.pt"
+    assert _train(tiny_dataset, tmp_path / "f", 1, seed=5, extra=("--init", str(start), "--lr", "1e-12",
+                                                                  "--label-overlap", "narrowest")) == 0
+    assert _train(tiny_dataset, tmp_path / "s", 1, seed=5, extra=("--lr", "1e-12")) == 0
+    given = torch.load(start, weights_only=True)["state_dict"]
+    tuned, seeded = (torch.load(tmp_path / d / "last.pt", weights_only=True)["state_dict"] for d in "fs")
+    learned = [k for k in given if "running" not in k and "num_batches" not in k]  # BN statistics move in training
+    assert all(torch.allclose(given[k], tuned[k], atol=1e-6) for k in learned)
+    assert not all(torch.allclose(given[k], seeded[k], atol=1e-6) for k in learned)
+    stage = json.loads((tmp_path / "f" / "metrics.json").read_text())["stages"][0]
+    assert stage["init"] == str(start) and stage["label_overlap"] == "narrowest"
+    assert f"`{start}` (`--init`" in (tmp_path / "f" / "MODEL_CARD.md").read_text()
+    # Weights of another architecture, or --init with --resume: clear errors.
+    other = tmp_path / "g.pt"
+    save_weights(other, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    assert _train(tiny_dataset, tmp_path / "x", 1, extra=("--init", str(other))) == 2
+    assert "holds a 'grconvnet' network" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        _train(tiny_dataset, tmp_path / "f", 2, extra=("--init", str(start), "--resume"))
+
+
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
