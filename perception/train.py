@@ -41,8 +41,8 @@ from perception.exceptions import PerceptionError
 from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets, read_part
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
-from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_evaluation import evaluate_network
+from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_network import GraspNetwork
 from perception.losses import LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
