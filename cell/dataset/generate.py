@@ -189,6 +189,7 @@ def write_scene(root: Path, scene: Scene) -> None:
             "pos_m": np.round(o["pos_m"], 6).tolist(), "quat_wxyz": np.round(o["quat_wxyz"], 6).tolist(),
             "bbox_xyxy_px": list(by_id[o["id"]].bbox_xyxy_px) if by_id[o["id"]].bbox_xyxy_px else None,
             "visible_px": by_id[o["id"]].visible_px, "rectangles": len(by_id[o["id"]].rectangles),
+            "rejected": dict(by_id[o["id"]].rejected), "unlabelled_by": by_id[o["id"]].main_rejection(),
             "source": o["source"]} for o in scene.objects],
     }
     (tmp / "scene.json").write_text(json.dumps(record, indent=1))
@@ -264,6 +265,8 @@ def dataset_statistics(root: Path, scenes: int) -> dict:
     per_cat_objects = {c: 0 for c in [*CATEGORIES, "other"]}
     per_cat_rects = {c: 0 for c in per_cat_objects}
     rects_per_object, widths, n_rects, labelled = [], [], 0, 0
+    unlabelled_by: dict[str, int] = {}
+    per_cat_unlabelled = {c: 0 for c in per_cat_objects}
     for i in range(scenes):
         d = root / scene_name(i)
         rec = json.loads((d / "scene.json").read_text())
@@ -274,6 +277,10 @@ def dataset_statistics(root: Path, scenes: int) -> dict:
             per_cat_rects[o["category"]] = per_cat_rects.get(o["category"], 0) + o["rectangles"]
             rects_per_object.append(o["rectangles"])
             labelled += o["rectangles"] > 0
+            if o["rectangles"] == 0:  # datasets made before the labeller told why have no "unlabelled_by"
+                per_cat_unlabelled[o["category"]] = per_cat_unlabelled.get(o["category"], 0) + 1
+                check = o.get("unlabelled_by") or "not recorded"
+                unlabelled_by[check] = unlabelled_by.get(check, 0) + 1
         for line in (d / "grasps.txt").read_text().splitlines():
             widths.append(float(line.split()[3]))
             n_rects += 1
@@ -283,8 +290,10 @@ def dataset_statistics(root: Path, scenes: int) -> dict:
     return {
         "scenes": scenes, "objects": int(len(rects_per_object)), "objects_with_labels": int(labelled),
         "rectangles": n_rects,
+        "unlabelled_objects_by_check": dict(sorted(unlabelled_by.items(), key=lambda kv: -kv[1])),
         "objects_per_category": {k: v for k, v in per_cat_objects.items() if v},
         "rectangles_per_category": {k: v for k, v in per_cat_rects.items() if per_cat_objects.get(k)},
+        "objects_without_labels_per_category": {k: v for k, v in per_cat_unlabelled.items() if per_cat_objects.get(k)},
         "rectangles_per_object": {"mean": round(float(rpo.mean()), 2), "median": float(np.median(rpo)),
                                   "min": int(rpo.min()), "max": int(rpo.max())},
         "width_px": {"mean": round(float(w.mean()), 2), "p5": round(float(np.percentile(w, 5)), 2),
@@ -315,9 +324,13 @@ def write_card(root: Path, cfg: DatasetConfig, stats: dict, run: dict, verificat
              f"- scenes: {stats['scenes']}, objects: {stats['objects']}, rectangles: {stats['rectangles']}",
              f"- rectangles per object: {stats['rectangles_per_object']}",
              f"- width_px: {stats['width_px']}",
-             f"- config: `{json.dumps(asdict(cfg))}`", "", "| category | objects | rectangles |", "|---|---|---|"]
+             f"- objects without labels: {stats['objects'] - stats['objects_with_labels']}, by the check that "
+             f"turned down most of their candidates (`cell.dataset.labels`): {stats['unlabelled_objects_by_check']}",
+             f"- config: `{json.dumps(asdict(cfg))}`", "", "| category | objects | without labels | rectangles |",
+             "|---|---|---|---|"]
     for c, n in stats["objects_per_category"].items():
-        lines.append(f"| {c} | {n} | {stats['rectangles_per_category'].get(c, 0)} |")
+        lines.append(f"| {c} | {n} | {stats['objects_without_labels_per_category'].get(c, 0)} | "
+                     f"{stats['rectangles_per_category'].get(c, 0)} |")
     lines += ["", f"Generation: {card['generation']}", ""]
     if verification:
         lines.append(f"Verification (grasp trials in the cell, belt stopped): hold fraction "

@@ -21,6 +21,10 @@ lie flat against the pads) and, for each, positions along the perpendicular. A c
 4. finger clearance: `cell.planners.oracle.fingers_blocked` against the neighbouring objects;
 5. visibility: the grasp centre, seen at the object's top, falls on the object's instance mask.
 
+Each object's `ObjectLabels.rejected` counts, per check (`REJECTION_CHECKS`), the candidates it turned down
+first (the checks run in the order 1, 3, 2, 4, 5; 1-3 count closing directions, 4-5 grasp centres), so an
+object without labels tells why.
+
 Each kept world grasp becomes an image rectangle (`perception.grasp_rectangle` conventions): centre =
 projection of the grasp point raised to the object's top (the surface the camera sees there), theta from
 the projected closing axis, width_px = projected opening (width + `WIDTH_MARGIN_M`), jaw_px = projected
@@ -30,6 +34,7 @@ pad (`PAD_WIDTH_M`), category = `cell.waste.category_id` (-1 for user objects of
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +69,8 @@ MAX_OFFSETS = 3
 NEIGHBOUR_RADIUS_M = 0.35
 PAD_REACH_M = 0.008
 """The pad band (TCP +- 10 mm) must overlap each contact region by at least 2 mm."""
+REJECTION_CHECKS = ("opening", "pad_height", "friction", "finger_clearance", "centre_hidden", "too_few_visible_px")
+"""Names of the checks above (1-5), and of an object too little of which is visible to be labelled at all."""
 
 
 @dataclass(frozen=True)
@@ -77,6 +84,14 @@ class ObjectLabels:
     visible_px: int
     rectangles: list[GraspRectangle] = field(default_factory=list)
     world_grasps: list[WorldGrasp] = field(default_factory=list)
+    rejected: Counter = field(default_factory=Counter)
+    """Candidates turned down per check (`REJECTION_CHECKS`)."""
+
+    def main_rejection(self) -> str | None:
+        """The check that turned down most candidates of an object without labels; None when it has labels."""
+        if self.rectangles or not self.rejected:
+            return None
+        return max(REJECTION_CHECKS, key=lambda check: self.rejected.get(check, 0))
 
 
 def label_category_id(category: str) -> int:
@@ -114,8 +129,12 @@ def grasp_height_m(obj, pos_m: np.ndarray, R: np.ndarray, belt_top_z_m: float) -
 
 def antipodal_grasps(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_top_z_m: float,
                      object_id: int = -1, category: str = "", time_s: float = 0.0,
-                     neighbours: list | None = None) -> list[WorldGrasp]:
-    """World grasps on one object that pass the width, friction, belt and finger-clearance checks."""
+                     neighbours: list | None = None, rejected: Counter | None = None) -> list[WorldGrasp]:
+    """World grasps on one object that pass the width, friction, belt and finger-clearance checks.
+
+    `rejected`, when given, counts the candidates each check turned down (see the module doc).
+    """
+    rejected = Counter() if rejected is None else rejected
     pos_m = np.asarray(pos_m, dtype=float)
     R = quat_to_matrix(np.asarray(quat_wxyz, dtype=float))
     pts = obj.collision_hull_points_m() @ R.T + pos_m
@@ -129,6 +148,7 @@ def antipodal_grasps(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_top_
         h_minus = float(obj.support_m((-u @ R)[None])[0])
         width = h_plus + h_minus
         if width + WIDTH_MARGIN_M > MAX_LABEL_WIDTH_M:
+            rejected["opening"] += 1
             continue
         su = (pts - pos_m) @ u
         sp = (pts - pos_m) @ p
@@ -141,12 +161,14 @@ def antipodal_grasps(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_top_
         z = float(np.clip(z_default, z_lo - PAD_REACH_M, z_hi + PAD_REACH_M))
         z = max(min(z, top_z - 0.005), belt_top_z_m + PAD_CLEARANCE_ABOVE_BELT_M)
         if not z_lo - PAD_REACH_M - 1e-9 <= z <= z_hi + PAD_REACH_M + 1e-9:
+            rejected["pad_height"] += 1
             continue  # a contact region lies above or below the pads
         slack = 0.5 * width * tan_cone + PAD_HALF_OVERLAP_M
         lo = max(regions[0][0], regions[1][0]) - slack
         hi = min(regions[0][1], regions[1][1]) + slack
         lo, hi = max(lo, -MAX_OFFSET_FROM_COM_M), min(hi, MAX_OFFSET_FROM_COM_M)
         if lo > hi:
+            rejected["friction"] += 1
             continue  # no line between the contact regions inside the friction cone
         n = int(min(MAX_OFFSETS, 1 + (hi - lo) // OFFSET_SPACING_M))
         offsets = lo + (np.arange(n) + 0.5) * (hi - lo) / n  # centres of n equal parts of [lo, hi]
@@ -158,6 +180,7 @@ def antipodal_grasps(obj, pos_m: np.ndarray, quat_wxyz: np.ndarray, *, belt_top_
             g = WorldGrasp(g_pos, yaw, width, 1.0, category, time_s, object_id,
                            info={"top_z_m": top_z, "closing_angle_rad": float(a)})
             if neighbours and fingers_blocked(g, neighbours):
+                rejected["finger_clearance"] += 1
                 continue
             out.append(g)
     return out
@@ -203,16 +226,18 @@ def scene_labels(objects: list[dict], instance_id: np.ndarray, intrinsics: Camer
         labels = ObjectLabels(int(o["id"]), o["category"], cat_id, mask_bbox(mask), visible)
         out.append(labels)
         if visible < min_visible_px:
+            labels.rejected["too_few_visible_px"] += 1
             continue
         pos = np.asarray(o["pos_m"], float)
         neighbours = [(n["obj"], np.asarray(n["pos_m"], float), np.asarray(n["quat_wxyz"], float)) for n in objects
                       if n is not o and np.linalg.norm(np.asarray(n["pos_m"])[:2] - pos[:2]) < NEIGHBOUR_RADIUS_M]
         grasps = antipodal_grasps(o["obj"], pos, o["quat_wxyz"], belt_top_z_m=belt_top_z_m, object_id=int(o["id"]),
-                                  category=o["category"], neighbours=neighbours)
+                                  category=o["category"], neighbours=neighbours, rejected=labels.rejected)
         for g in grasps:
             rect = world_grasp_to_rectangle(g, intrinsics, extrinsics, category=cat_id)
             u, v = int(round(rect.u_px)), int(round(rect.v_px))
             if not (0 <= u < w and 0 <= v < h) or instance_id[v, u] != o["id"]:
+                labels.rejected["centre_hidden"] += 1
                 continue  # the grasp centre is hidden (under another object) or outside the image
             labels.rectangles.append(rect)
             labels.world_grasps.append(g)

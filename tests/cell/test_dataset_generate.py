@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from cell.dataset.generate import SCENE_FILES, DatasetConfig, main, run, scene_name
+from cell.dataset.labels import REJECTION_CHECKS
 from perception.formats.image_files import read_depth_tiff
 
 SIZE = dict(width_px=320, height_px=240)
@@ -56,6 +57,11 @@ def test_the_card_counts_what_is_on_disk(dataset):
                if o["visible_px"] > 0]
     assert stats["objects"] == len(objects) == sum(stats["objects_per_category"].values())
     assert sum(stats["rectangles_per_category"].values()) == n_rect
+    unlabelled = [o for o in objects if o["rectangles"] == 0]
+    assert all(o["unlabelled_by"] in REJECTION_CHECKS for o in unlabelled)
+    assert all(o["unlabelled_by"] is None for o in objects if o["rectangles"] > 0)
+    assert sum(stats["unlabelled_objects_by_check"].values()) == len(unlabelled) \
+        == sum(stats["objects_without_labels_per_category"].values()) == stats["objects"] - stats["objects_with_labels"]
     assert card == json.loads((out / "dataset_card.json").read_text())
 
 

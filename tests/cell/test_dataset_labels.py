@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import Counter
 
 import numpy as np
 import pytest
 
-from cell.dataset.labels import MAX_LABEL_WIDTH_M, WIDTH_MARGIN_M, antipodal_grasps, scene_labels
+from cell.dataset.labels import (MAX_LABEL_WIDTH_M, WIDTH_MARGIN_M, ObjectLabels, antipodal_grasps,
+                                 scene_labels)
 from cell.waste import CollisionPart, category_id, make_waste_object
 from cell.waste.rotations import quat_to_matrix
 from perception.camera_geometry import CameraExtrinsics, CameraIntrinsics
@@ -93,7 +95,12 @@ def test_an_upright_can_is_grasped_across_its_diameter_at_every_angle():
 def test_an_object_wider_than_the_gripper_gets_no_labels():
     obj = _object("paper_box", CollisionPart("box", (0.06, 0.045, 0.02), np.zeros(3), np.array([1.0, 0, 0, 0])))
     assert 0.09 + WIDTH_MARGIN_M > MAX_LABEL_WIDTH_M
-    assert antipodal_grasps(obj, np.array([0, 0, BELT_Z + 0.02]), _yaw_quat(0.0), belt_top_z_m=BELT_Z) == []
+    rejected = Counter()
+    assert antipodal_grasps(obj, np.array([0, 0, BELT_Z + 0.02]), _yaw_quat(0.0), belt_top_z_m=BELT_Z,
+                            rejected=rejected) == []
+    assert set(rejected) == {"opening"} and rejected["opening"] >= 18  # every closing direction, for the opening
+    labels = ObjectLabels(1, "paper_box", 3, None, 100, rejected=rejected)
+    assert labels.main_rejection() == "opening"
 
 
 def test_a_neighbour_under_a_finger_removes_the_grasps_it_blocks():
@@ -102,7 +109,9 @@ def test_a_neighbour_under_a_finger_removes_the_grasps_it_blocks():
     pos = np.array([0.0, 0.0, BELT_Z + half_len])
     alone = antipodal_grasps(can, pos, _yaw_quat(0), belt_top_z_m=BELT_Z)
     neighbour = (can, np.array([0.075, 0.0, BELT_Z + half_len]), _yaw_quat(0))  # touching along +x
-    crowded = antipodal_grasps(can, pos, _yaw_quat(0), belt_top_z_m=BELT_Z, neighbours=[neighbour])
+    rejected = Counter()
+    crowded = antipodal_grasps(can, pos, _yaw_quat(0), belt_top_z_m=BELT_Z, neighbours=[neighbour], rejected=rejected)
     assert 0 < len(crowded) < len(alone)
+    assert rejected == {"finger_clearance": len(alone) - len(crowded)}
     for g in crowded:  # closing along x would put a finger on the neighbour
         assert abs(math.cos(g.info["closing_angle_rad"])) < 0.95
