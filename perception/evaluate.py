@@ -7,7 +7,9 @@
 (`perception.splits.evaluation_split`, same --split-seed): images never used in training. --split all
 scores every scene under --data (for a dataset made only for testing). Grasp accuracy is the rectangle
 metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
-ground-truth grasp (`perception.grasp_evaluation`). ms_median is one batch-1 forward pass at 224x224.
+ground-truth grasp (`perception.grasp_evaluation`), which also sorts the wrong top-1 grasps by where they went
+wrong ("misses": far from every label, near one but for its angle or opening, ...). ms_median is one
+batch-1 forward pass at 224x224.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from perception import fast_path
 from perception.exceptions import PerceptionError
 from perception.experiment_data import SPLIT_PARTS, dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset
-from perception.grasp_evaluation import evaluate_network, time_inference
+from perception.grasp_evaluation import NEAR_LABEL_PX, evaluate_network, time_inference
 from perception.grasp_network import GraspNetwork
 from perception.models import count_parameters
 from perception.weights_io import read_weights_file
@@ -66,7 +68,8 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
     timing = time_inference(net, dataset, images=args.timing_images)
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
              "split": args.split, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
-             "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"], **timing}
+             "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
+             "misses": scores["misses"], **timing}
     if hasattr(net.model, "exchange_report"):
         entry["exchange"] = net.model.exchange_report()
     entry["per_image"] = scores["per_image"]
@@ -100,6 +103,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(table(entries))
     for e in entries:
+        m = e["misses"]
+        print(f"{Path(e['weights']).name} wrong top-1 grasps: {sum(m.values())} of {e['images']}: "
+              f"{m['far_from_labels']} farther than {NEAR_LABEL_PX:g} px from every label, "
+              f"{m['near_label_angle']} near a label but for its angle, {m['near_label_opening']} but for its "
+              f"opening, {m['near_label_other']} near a label otherwise, {m['no_grasp']} without a grasp")
         for i, r in enumerate(e.get("exchange") or []):
             print(f"{Path(e['weights']).name} exchange layer {i + 1}: {r['rgb_under_threshold']}/{r['channels'] // 2} RGB "
                   f"and {r['depth_under_threshold']}/{r['channels'] // 2} depth own-half gammas under the threshold; "

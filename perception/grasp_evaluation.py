@@ -7,6 +7,10 @@ rectangles inside the crop:
                     nearest to the grasp centre (images whose ground truth has no known class are left out).
 An image without a decoded grasp counts as wrong for both. Images with no ground truth inside the
 crop cannot be scored and are skipped (their number is reported).
+
+Each wrong top-1 grasp is also sorted by where it went wrong (`MISS_KINDS`, see `classify_miss`): no grasp;
+farther than `NEAR_LABEL_PX` from every label centre (on an object without labels, or off the objects);
+near a label and right with that label's angle; right with its opening; or wrong for another reason.
 """
 
 from __future__ import annotations
@@ -25,6 +29,12 @@ from perception.grasp_rectangle import UNKNOWN_CATEGORY, GraspRectangle
 from perception.rectangle_metric import is_correct
 
 
+#: A wrong grasp whose centre is this close to a label's centre (network-input px, 224 side) is "near" it.
+NEAR_LABEL_PX = 6.0
+#: The kinds of wrong top-1 grasps, in the order `classify_miss` tests them.
+MISS_KINDS = ("no_grasp", "far_from_labels", "near_label_angle", "near_label_opening", "near_label_other")
+
+
 def in_crop(rects: Sequence[GraspRectangle], side_px: int) -> list[GraspRectangle]:
     """Rectangles whose centre lies inside a square image of `side_px` pixels."""
     return [r for r in rects if 0 <= r.u_px <= side_px - 1 and 0 <= r.v_px <= side_px - 1]
@@ -33,6 +43,23 @@ def in_crop(rects: Sequence[GraspRectangle], side_px: int) -> list[GraspRectangl
 def nearest_truth(pred: GraspRectangle, truths: Sequence[GraspRectangle]) -> GraspRectangle:
     c = np.asarray(pred.center_uv_px)
     return min(truths, key=lambda t: float(np.sum((np.asarray(t.center_uv_px) - c) ** 2)))
+
+
+def classify_miss(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -> str:
+    """Where a wrong grasp went wrong (one of `MISS_KINDS`): "near_label_angle" when, for some label within
+    `NEAR_LABEL_PX`, the grasp with that label's angle would be correct; "near_label_opening" likewise with
+    the label's opening."""
+    if pred is None:
+        return "no_grasp"
+    c = np.asarray(pred.center_uv_px)
+    near = [t for t in truths if float(np.hypot(*(np.asarray(t.center_uv_px) - c))) <= NEAR_LABEL_PX]
+    if not near:
+        return "far_from_labels"
+    if any(is_correct(pred.with_(theta_rad=t.theta_rad), [t]) for t in near):
+        return "near_label_angle"
+    if any(is_correct(pred.with_(width_px=t.width_px), [t]) for t in near):
+        return "near_label_opening"
+    return "near_label_other"
 
 
 def score_image(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -> tuple[bool, bool | None]:
@@ -51,6 +78,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
     grasp_flags: list[bool] = []
     class_flags: list[bool] = []
     per_image: dict[str, bool] = {}
+    misses = dict.fromkeys(MISS_KINDS, 0)
     skipped = 0
     side = dataset.out_px
     batches = range(0, len(dataset), batch_size)
@@ -67,6 +95,8 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
             best = decode_grasps(maps, max_grasps=1)
             grasp_ok, class_ok = score_image(best[0] if best else None, truths)
             grasp_flags.append(grasp_ok)
+            if not grasp_ok:
+                misses[classify_miss(best[0] if best else None, truths)] += 1
             per_image[str(image_id)] = grasp_ok
             if class_ok is not None:
                 class_flags.append(class_ok)
@@ -75,6 +105,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
         "images_without_truth": skipped,
         "grasp_accuracy": float(np.mean(grasp_flags)) if grasp_flags else None,
         "class_accuracy": float(np.mean(class_flags)) if class_flags else None,
+        "misses": misses,
         "per_image": per_image,
     }
 

@@ -249,7 +249,10 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     for key in ("weights", "split", "images", "grasp_accuracy", "class_accuracy", "ms_median"):
         assert key in results[0]
     assert results[0]["split"] == "all" and results[0]["images"] >= 1
-    assert "grasp acc" in capsys.readouterr().out
+    wrong = round(results[0]["images"] * (1 - results[0]["grasp_accuracy"]))
+    assert sum(results[0]["misses"].values()) == wrong
+    printed = capsys.readouterr().out
+    assert "grasp acc" in printed and "wrong top-1 grasps" in printed
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
     assert "no such weights file" in capsys.readouterr().err
 
