@@ -1,7 +1,7 @@
 """Score detector weights on held-out scenes: per-class precision, recall, AP50, AP50-95 (Table 3) and ms/frame.
 
     python -m perception.evaluate_detector --weights perception/weights/detector.pt --data data/cell2000 \
-        --split all --json runs/detector/test_metrics.json --card perception/weights/detector.card.md
+        --split all --json runs/detector/test_metrics.json --card perception/weights/detector.md
 
 --split image: the test_image part of `perception.experiment_data.dataset_parts` (held-out scenes of
 objects also seen in training); object: test_object (held-out object pools); all: both, reported apart.

@@ -93,10 +93,11 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
                 continue
             maps = postprocess(raw, index=b)
             best = decode_grasps(maps, max_grasps=1)
-            grasp_ok, class_ok = score_image(best[0] if best else None, truths)
+            top = best[0] if best else None
+            grasp_ok, class_ok = score_image(top, truths)
             grasp_flags.append(grasp_ok)
             if not grasp_ok:
-                misses[classify_miss(best[0] if best else None, truths)] += 1
+                misses[classify_miss(top, truths)] += 1
             per_image[str(image_id)] = grasp_ok
             if class_ok is not None:
                 class_flags.append(class_ok)

@@ -10,7 +10,7 @@ of Eq. 9 (`perception.losses`), training augmentation on the training part only.
 steps the model is scored on the validation part with the rectangle metric (no augmentation); the best
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
-OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.card.md.
+OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.md (its fields as JSON in NAME.json).
 
 The same command with the same seed gives the same weights (batch order, augmentation and
 initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count). `--device cuda`

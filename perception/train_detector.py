@@ -11,7 +11,7 @@ to lr / 100, gradient-norm clip 10, an exponential moving average (EMA) of the w
 what is validated and saved). Loss: `perception.detection.loss`. Every --val-every steps and at the end the
 EMA is scored on val (mAP50, mAP50-95); the best by YOLOv5's fitness 0.1 mAP50 + 0.9 mAP50-95 is OUT/best.pt.
 OUT/last.pt holds the optimiser, EMA and random state for `--resume`. At the end: OUT/metrics.json,
-OUT/training_curves.png, OUT/MODEL_CARD.md; --weights-out copies best.pt there with NAME.card.md (its model card) beside it.
+OUT/training_curves.png, OUT/MODEL_CARD.md; --weights-out copies best.pt there with NAME.md (its model card) beside it.
 
 Ignore rule: objects with visible_px < --min-visible-px (default 400 camera pixels) are neither targets nor
 background in training, and neither misses nor false positives in evaluation.

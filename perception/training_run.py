@@ -13,13 +13,13 @@ CARD_FIELDS = ("command", "data", "data_seed", "steps", "metrics", "date")
 
 
 def model_card_path(weights: Path) -> Path:
-    """The model card of a weights file, beside it: cegrnet.pt -> cegrnet.card.md."""
-    return Path(weights).with_suffix(".card.md")
+    """The model card of a weights file, beside it: cegrnet.pt -> cegrnet.md."""
+    return Path(weights).with_suffix(".md")
 
 
 def card_json_path(weights: Path) -> Path:
-    """The machine-readable card of a weights file, beside it: its fields as JSON (cegrnet.pt -> cegrnet.card.json)."""
-    return Path(weights).with_suffix(".card.json")
+    """The machine-readable card of a weights file, beside it: its fields as JSON (cegrnet.pt -> cegrnet.json)."""
+    return Path(weights).with_suffix(".json")
 
 
 def card_fields(*, command: str, data: str, data_seed: int | None, steps: int, metrics: str,

@@ -12,7 +12,7 @@ def test_weights_out_gets_the_weights_and_the_card_beside_them(tmp_path):
     shipped = tmp_path / "weights" / "net.pt"
     write_run_outputs(run, metrics={"steps": 3}, history=[{"step": 1}], card="# card\n", weights_out=shipped)
     assert shipped.read_bytes() == b"weights"
-    assert model_card_path(shipped) == tmp_path / "weights" / "net.card.md"
+    assert model_card_path(shipped) == tmp_path / "weights" / "net.md"
     assert model_card_path(shipped).read_text() == "# card\n" == (run / "MODEL_CARD.md").read_text()
     assert json.loads((run / "metrics.json").read_text()) == {"steps": 3}
 
