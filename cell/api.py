@@ -103,9 +103,9 @@ def run_episodes(runs: Sequence[tuple[CellConfig, EpisodeConfig]], *, jobs: int 
                  on_done: Callable[[], None] | None = None) -> list[EpisodeSummary]:
     """The summaries of `runs` (config, episode pairs), in their order, `jobs` episodes at a time.
 
-    With jobs > 1 each episode runs in its own (spawned) process with cpu_count // jobs torch threads.
-    Each episode is seeded, so its figures are those of a sequential run, except the wall-clock ones
-    (perception ms, real-time factor), which then measure a machine shared `jobs` ways. `out_dirs[i]`
+    With jobs > 1 each episode runs in its own (spawned) process, W = min(jobs, len(runs)) at a time, each
+    with cpu_count // W torch threads. Each episode is seeded, so its figures are those of a sequential run,
+    except the wall-clock ones (perception ms, real-time factor), which then measure a machine shared W ways. `out_dirs[i]`
     receives run i's summary.json and events.jsonl; `on_done()` is called as each episode ends.
     """
     if jobs < 1:
@@ -122,8 +122,9 @@ def run_episodes(runs: Sequence[tuple[CellConfig, EpisodeConfig]], *, jobs: int 
             summaries.append(run_episode(config, episode, out_dir=out_dir))
             done()
         return summaries
-    threads = max(1, (os.cpu_count() or 1) // jobs)
-    with ProcessPoolExecutor(min(jobs, len(runs)), mp_context=multiprocessing.get_context("spawn")) as pool:
+    workers = min(jobs, len(runs))
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(_run_in_process, config, episode, out_dir, threads)
                    for (config, episode), out_dir in zip(runs, dirs)]
         for f in futures:
