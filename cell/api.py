@@ -105,8 +105,8 @@ def run_episodes(runs: Sequence[tuple[CellConfig, EpisodeConfig]], *, jobs: int 
 
     With jobs > 1 each episode runs in its own (spawned) process, W = min(jobs, len(runs)) at a time, each
     with cpu_count // W torch threads. Each episode is seeded, so its figures are those of a sequential run,
-    except the wall-clock ones (perception ms, real-time factor), which then measure a machine shared W ways. `out_dirs[i]`
-    receives run i's summary.json and events.jsonl; `on_done()` is called as each episode ends.
+    except the wall-clock ones (perception ms, real-time factor), which then measure a machine shared W ways.
+    `out_dirs[i]` receives run i's summary.json and events.jsonl; `on_done()` is called as each episode ends.
     """
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
