@@ -45,7 +45,7 @@ from torch.utils.data import DataLoader, Dataset
 
 from perception.exceptions import EmptyDatasetError
 from perception.formats.sample import GraspSample
-from perception.grasp_maps import OVERLAP_RULES, rectangles_to_maps
+from perception.grasp_maps import OVERLAP_RULES, covering_label_maps, rectangles_to_maps
 from perception.grasp_rectangle import GraspRectangle
 from perception.network_input import prepare_network_input
 
@@ -232,12 +232,15 @@ class GraspDataset(Dataset):
         augmentation: ranges of the training augmentation.
         label_overlap: owner of pixels that overlapping labels share ("later" or "narrowest"; see
             `perception.grasp_maps`). Only the maps change; the rectangles the metric uses do not.
+        covering_labels: also give every label that covers each pixel (targets "covering_cos2",
+            "covering_sin2", "covering_width" float32 and "covering_valid" bool, each (K, S, S); see
+            `grasp_maps.covering_label_maps`), for the "nearest" angle target of `perception.losses`.
     """
 
     def __init__(
         self, samples: Sequence[GraspSample], *, train: bool, seed: int = 0, out_px: int = NETWORK_INPUT_PX,
         crop_px: int | None = None, crop_center: str = "image", augmentation: AugmentationConfig = AugmentationConfig(),
-        label_overlap: str = "later",
+        label_overlap: str = "later", covering_labels: bool = False,
     ) -> None:
         if len(samples) == 0:
             raise EmptyDatasetError("GraspDataset", "no sample given (an empty list of samples)",
@@ -254,6 +257,7 @@ class GraspDataset(Dataset):
         self.crop_center = crop_center
         self.augmentation = augmentation
         self.label_overlap = label_overlap
+        self.covering_labels = bool(covering_labels)
         self.epoch = 0
 
     def set_epoch(self, epoch: int) -> None:
@@ -285,17 +289,23 @@ class GraspDataset(Dataset):
         maps = rectangles_to_maps(crop_rects, (self.out_px, self.out_px), overlap=self.label_overlap)
         rgb_t = torch.from_numpy(np.ascontiguousarray(net.rgb))
         depth_t = torch.from_numpy(np.ascontiguousarray(net.depth))
+        targets = {
+            "quality": torch.from_numpy(maps.quality),
+            "cos2": torch.from_numpy(maps.cos2),
+            "sin2": torch.from_numpy(maps.sin2),
+            "width": torch.from_numpy(maps.width),
+            "class_id": torch.from_numpy(maps.class_id.astype(np.int64)),
+        }
+        if self.covering_labels:
+            covering = covering_label_maps(crop_rects, (self.out_px, self.out_px))
+            targets.update(covering_cos2=torch.from_numpy(covering.cos2), covering_sin2=torch.from_numpy(covering.sin2),
+                           covering_width=torch.from_numpy(covering.width),
+                           covering_valid=torch.from_numpy(covering.valid))
         return {
             "input": torch.cat([rgb_t, depth_t], dim=0),
             "rgb": rgb_t,
             "depth": depth_t,
-            "targets": {
-                "quality": torch.from_numpy(maps.quality),
-                "cos2": torch.from_numpy(maps.cos2),
-                "sin2": torch.from_numpy(maps.sin2),
-                "width": torch.from_numpy(maps.width),
-                "class_id": torch.from_numpy(maps.class_id.astype(np.int64)),
-            },
+            "targets": targets,
             "rectangles": crop_rects,
             "transform": net.transform,
             "image_id": sample.image_id,

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.grasp_rectangle import BACKGROUND_CLASS, UNKNOWN_CATEGORY, GraspRectangle
-from perception.polygon_raster import convex_polygons_owner
+from perception.polygon_raster import convex_polygon_mask_indices, convex_polygons_owner
 
 #: The one width normaliser (px at the 224 px network input): width map = width_px / this, and back.
 #: It is also the largest representable opening W_max; wider grasps are clipped to it.
@@ -110,3 +110,51 @@ def rectangles_to_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int
     classes = np.array([IGNORE_CLASS if r.category == UNKNOWN_CATEGORY else r.category for r in ranked], np.uint8)
     class_id[covered] = classes[winner]
     return GraspMaps(quality, cos2, sin2, width, class_id)
+
+
+#: Most labels that `covering_label_maps` keeps per pixel (the first ones in the list; more are rare).
+MAX_COVERING_LABELS = 8
+
+
+@dataclass(frozen=True)
+class CoveringLabelMaps:
+    """Every label whose filled region covers a pixel, up to K per pixel, each (K, H, W).
+
+    cos2, sin2: float32 cos(2 theta), sin(2 theta) of slot k's label; width: float32 normalised opening
+    (`width_to_map`); valid: bool, slot k holds a label. Slots are filled in list order; empty slots are 0.
+    """
+
+    cos2: np.ndarray
+    sin2: np.ndarray
+    width: np.ndarray
+    valid: np.ndarray
+
+
+def covering_label_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, int], *,
+                        max_labels: int = MAX_COVERING_LABELS) -> CoveringLabelMaps:
+    """The angle and opening of every rectangle (quality > 0) whose filled region covers each pixel of an
+    (H, W) image, up to `max_labels` per pixel: the targets among which the "nearest" angle target of
+    `perception.losses` chooses (any label that covers a pixel is a right answer there)."""
+    h, w = int(shape_hw[0]), int(shape_hw[1])
+    if h <= 0 or w <= 0:
+        raise ValueError(f"shape_hw must be positive (H, W), got {shape_hw!r}")
+    if max_labels < 1:
+        raise ValueError(f"max_labels must be >= 1, got {max_labels}")
+    cos2 = np.zeros((max_labels, h, w), np.float32)
+    sin2 = np.zeros((max_labels, h, w), np.float32)
+    width = np.zeros((max_labels, h, w), np.float32)
+    valid = np.zeros((max_labels, h, w), bool)
+    count = np.zeros((h, w), np.int64)
+    for r in rects:
+        if r.quality <= 0:
+            continue
+        rows, cols = convex_polygon_mask_indices(filled_region(r).corners(), (h, w))
+        slot = count[rows, cols]
+        keep = slot < max_labels
+        rows, cols, slot = rows[keep], cols[keep], slot[keep]
+        cos2[slot, rows, cols] = np.cos(2.0 * r.theta_rad)
+        sin2[slot, rows, cols] = np.sin(2.0 * r.theta_rad)
+        width[slot, rows, cols] = width_to_map(r.width_px)
+        valid[slot, rows, cols] = True
+        count[rows, cols] += 1
+    return CoveringLabelMaps(cos2, sin2, width, valid)

@@ -5,6 +5,13 @@
 
 Smooth L1 is averaged over all pixels; the class term is a pixel-wise cross entropy with the background
 class down-weighted (most pixels are background) and `IGNORE_CLASS` pixels left out.
+
+Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
+those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
+covered by several labels (a box's short-side and long-side grasps), and the owner is an arbitrary one of
+them, so the targets contradict each other across images. With "nearest" (targets from a dataset made with
+`covering_labels=True`), a pixel's targets are those of the covering label whose (cos 2theta, sin 2theta)
+is nearest the prediction (smooth L1), with that label's width: any covering label is a right grasp there.
 """
 
 from __future__ import annotations
@@ -16,6 +23,9 @@ import torch.nn.functional as F
 
 from perception.grasp_maps import IGNORE_CLASS
 from perception.grasp_rectangle import BACKGROUND_CLASS
+
+#: What the angle and width terms are measured against; see the module docstring.
+ANGLE_TARGETS = ("owner", "nearest")
 
 
 @dataclass(frozen=True)
@@ -36,7 +46,13 @@ class LossWeights:
 
 def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor], weights: LossWeights = LossWeights(),
                *, sparsity_penalty: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
-    """Total loss and its parts (floats) for network `outputs` (B, 1|K, S, S) and dataset `targets` (B, S, S)."""
+    """Total loss and its parts (floats) for network `outputs` (B, 1|K, S, S) and dataset `targets` (B, S, S).
+
+    When `targets` hold the covering labels ("covering_*", (B, K, S, S)), the angle and width terms use the
+    "nearest" angle target (`nearest_label_targets`); otherwise the owner's.
+    """
+    if "covering_valid" in targets:
+        targets = nearest_label_targets(outputs, targets)
     parts: dict[str, torch.Tensor] = {}
     for name in ("quality", "cos2", "sin2", "width"):
         parts[name] = F.smooth_l1_loss(outputs[name].float().squeeze(1), targets[name])
@@ -50,3 +66,20 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
         parts["sparsity"] = sparsity_penalty
         total = total + weights.sparsity * sparsity_penalty
     return total, {k: float(v.detach()) for k, v in parts.items()}
+
+
+@torch.no_grad()
+def nearest_label_targets(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """`targets` with "cos2", "sin2" and "width" replaced, where a pixel is covered by labels, by those of the
+    covering label whose (cos 2theta, sin 2theta) is nearest the prediction (smooth L1; ties: the first)."""
+    valid = targets["covering_valid"]
+    cos2, sin2 = outputs["cos2"].float(), outputs["sin2"].float()                # (B, 1, S, S): broadcast over K
+    distance = (F.smooth_l1_loss(cos2.expand_as(targets["covering_cos2"]), targets["covering_cos2"], reduction="none")
+                + F.smooth_l1_loss(sin2.expand_as(targets["covering_sin2"]), targets["covering_sin2"], reduction="none"))
+    nearest = distance.masked_fill(~valid, float("inf")).argmin(dim=1, keepdim=True)   # (B, 1, S, S)
+    covered = valid.any(dim=1)
+    out = dict(targets)
+    for name in ("cos2", "sin2", "width"):
+        chosen = targets[f"covering_{name}"].gather(1, nearest).squeeze(1)
+        out[name] = torch.where(covered, chosen, targets[name])
+    return out

@@ -44,7 +44,7 @@ from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
 from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_network import GraspNetwork
-from perception.losses import LossWeights, grasp_loss
+from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
@@ -88,6 +88,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--label-overlap", choices=OVERLAP_RULES, default="later",
                    help="owner of training-map pixels that overlapping labels share: the later label, or the one "
                         "with the narrower opening (see perception.grasp_maps; default: later)")
+    p.add_argument("--angle-target", choices=ANGLE_TARGETS, default="owner",
+                   help="what the angle and width terms measure against: the label that owns the pixel in the maps, "
+                        "or the covering label nearest the prediction (see perception.losses; default: owner)")
     p.add_argument("--weights-out", type=Path, default=None, help="copy the best weights here at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
@@ -271,7 +274,8 @@ def train(args: argparse.Namespace) -> dict:
     for e in extra:
         more = LazySamples(Path(e["data"]))
         train_samples += read_part(more, list(range(len(more))), what=f"extra scenes of {e['data']}", progress=progress)
-    train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap)
+    train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap,
+                            covering_labels=args.angle_target == "nearest")
     val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]
     if not val_indices:
         raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
@@ -311,6 +315,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "loss_weights": weights.to_dict(), "cosine_decay": args.cosine_decay,
                                            "extra_train": extra_set_records(extra),
                                            "label_overlap": args.label_overlap,
+                                           "angle_target": args.angle_target,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]

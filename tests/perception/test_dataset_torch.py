@@ -11,7 +11,7 @@ from perception.formats.sample import GraspSample
 from perception.grasp_dataset import (NO_AUGMENTATION, Augmentation, AugmentationConfig, GraspDataset, channel_means,
                                       collate_grasp_batch, jitter_colour, make_data_loader, rotate_image,
                                       rotate_rectangle)
-from perception.grasp_maps import IGNORE_CLASS, filled_region, rectangles_to_maps
+from perception.grasp_maps import IGNORE_CLASS, covering_label_maps, filled_region, rectangles_to_maps
 from perception.grasp_rectangle import GraspRectangle
 from perception.network_input import prepare_network_input
 from perception.polygon_raster import convex_polygon_mask_indices
@@ -155,6 +155,20 @@ def test_the_label_overlap_rule_reaches_the_maps_and_a_bad_rule_is_refused():
     np.testing.assert_array_equal(item["targets"]["cos2"].numpy(), expected.cos2)
     with pytest.raises(ValueError, match="label_overlap"):
         GraspDataset([sample], train=False, label_overlap="widest")
+
+
+def test_covering_labels_come_with_the_items_only_when_asked_for():
+    sample = labelled_sample(2, 3)
+    assert not any(k.startswith("covering_") for k in GraspDataset([sample], train=False, out_px=OUT)[0]["targets"])
+    item = GraspDataset([sample], train=False, out_px=OUT, covering_labels=True)[0]
+    t = item["targets"]
+    expected = covering_label_maps(item["rectangles"], (OUT, OUT))
+    np.testing.assert_array_equal(t["covering_valid"].numpy(), expected.valid)
+    np.testing.assert_array_equal(t["covering_cos2"].numpy(), expected.cos2)
+    # The owner's angle is one of the covering labels' wherever there is a label.
+    covered = t["covering_valid"].any(0)
+    match = (t["covering_valid"] & (t["covering_cos2"] == t["cos2"]) & (t["covering_sin2"] == t["sin2"])).any(0)
+    assert bool(covered.any()) and bool(match[covered].all())
 
 
 def test_an_empty_dataset_is_refused_with_a_clear_error():

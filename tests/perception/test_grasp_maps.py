@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from perception.grasp_maps import (IGNORE_CLASS, WIDTH_NORMALISER_PX, map_to_width, rectangles_to_maps,
-                                   width_to_map)
+from perception.grasp_maps import (IGNORE_CLASS, WIDTH_NORMALISER_PX, covering_label_maps, map_to_width,
+                                   rectangles_to_maps, width_to_map)
 from perception.grasp_rectangle import GraspRectangle
 
 
@@ -82,3 +82,25 @@ def test_the_overlap_rule_gives_shared_pixels_to_the_later_or_the_narrower_label
     assert rectangles_to_maps([wide, narrow], (60, 60), overlap="narrowest").cos2[30, 30 - 6] == pytest.approx(-1.0)
     with pytest.raises(ValueError, match="overlap"):
         rectangles_to_maps([narrow], (60, 60), overlap="first")
+
+
+def test_covering_maps_hold_every_label_that_covers_a_pixel_up_to_the_cap():
+    along = GraspRectangle((30.0, 30.0), 0.0, 30.0, 12.0, category=2)
+    across = GraspRectangle((30.0, 30.0), np.pi / 2, 24.0, 12.0, category=2)
+    apart = GraspRectangle((50.0, 50.0), 0.5, 12.0, 6.0, category=2)
+    unlabelled = GraspRectangle((10.0, 10.0), 0.0, 12.0, 6.0, quality=0.0)
+    rects = [along, across, apart, unlabelled]
+    covering = covering_label_maps(rects, (60, 60))
+    assert covering.valid.shape == (8, 60, 60)
+    # The same pixels as the maps' labelled ones (quality > 0), each label in its own slot, in list order.
+    np.testing.assert_array_equal(covering.valid.any(axis=0), rectangles_to_maps(rects, (60, 60)).quality > 0)
+    assert covering.valid[:, 30, 30].tolist() == [True, True] + [False] * 6
+    assert covering.cos2[:2, 30, 30] == pytest.approx([1.0, -1.0], abs=1e-6)
+    assert covering.width[:2, 30, 30] == pytest.approx([width_to_map(30.0), width_to_map(24.0)])
+    assert covering.cos2[0, 50, 50] == pytest.approx(np.cos(1.0)) and covering.valid[:, 50, 50].sum() == 1
+    assert not covering.valid[:, 10, 10].any()
+    # More labels than slots: the first ones are kept.
+    capped = covering_label_maps([along, across, along.with_(theta_rad=0.3)], (60, 60), max_labels=2)
+    assert capped.valid[:, 30, 30].all() and capped.cos2[:, 30, 30] == pytest.approx([1.0, -1.0], abs=1e-6)
+    with pytest.raises(ValueError, match="max_labels"):
+        covering_label_maps(rects, (60, 60), max_labels=0)

@@ -16,10 +16,10 @@ import torch
 from cell.dataset.generate import DatasetConfig, run
 from perception import evaluate, fast_path, train
 from perception.grasp_decoding import PredictedMaps, decode_grasps, find_peaks, postprocess
-from perception.grasp_maps import rectangles_to_maps, width_to_map
+from perception.grasp_maps import covering_label_maps, rectangles_to_maps, width_to_map
 from perception.grasp_network import GraspNetwork, median_depth_m
 from perception.grasp_rectangle import GraspRectangle
-from perception.losses import grasp_loss
+from perception.losses import grasp_loss, nearest_label_targets
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.models.channel_exchange import SharedConvExchange, exchange_channels, exchange_masks
 from perception.weights_io import WeightsError, load_weights, save_weights
@@ -101,6 +101,35 @@ def test_loss_is_zero_for_perfect_maps_and_ignores_unknown_class():
     assert float(total) < 1e-6 and set(parts) == {"quality", "cos2", "sin2", "width", "class"}
     wrong = dict(outputs, quality=outputs["quality"] + 0.5)
     assert float(grasp_loss(wrong, targets)[0]) > 0.1
+
+
+def test_the_nearest_angle_target_measures_against_the_covering_label_nearest_the_prediction():
+    along = GraspRectangle((30.0, 30.0), 0.0, 30.0, 12.0, category=4)           # cos2 = +1
+    across = GraspRectangle((30.0, 30.0), math.pi / 2, 24.0, 12.0, category=4)  # cos2 = -1, owns the centre
+    alone = GraspRectangle((10.0, 52.0), 0.4, 12.0, 6.0, category=4)
+    rects = [along, across, alone]
+    maps = rectangles_to_maps(rects, (64, 64))
+    covering = covering_label_maps(rects, (64, 64))
+    owner = {k: torch.from_numpy(getattr(maps, k))[None] for k in ("quality", "cos2", "sin2", "width")}
+    owner["class_id"] = torch.from_numpy(maps.class_id.astype(np.int64))[None]
+    both = dict(owner, **{f"covering_{k}": torch.from_numpy(getattr(covering, k))[None]
+                          for k in ("cos2", "sin2", "width", "valid")})
+    # A network that predicts `along` (angle and opening) wherever it is a label, the owner's maps elsewhere.
+    along_region = torch.from_numpy(rectangles_to_maps([along], (64, 64)).quality > 0)
+    outputs = {k: owner[k].clone()[:, None] for k in ("quality", "cos2", "sin2", "width")}
+    for name, value in (("cos2", 1.0), ("sin2", 0.0), ("width", float(width_to_map(30.0)))):
+        outputs[name][0, 0][along_region] = value
+    outputs["class_logits"] = torch.zeros(1, 14, 64, 64).scatter_(1, owner["class_id"][:, None], 20.0)
+    shared = int((along_region & (owner["cos2"][0] < 0)).sum())
+    assert shared > 0  # the centre, where `across` owns the maps
+    _, owner_parts = grasp_loss(outputs, owner)
+    _, nearest_parts = grasp_loss(outputs, both)
+    assert owner_parts["cos2"] > 0.01 and owner_parts["width"] > 0
+    assert nearest_parts["cos2"] < 1e-9 and nearest_parts["sin2"] < 1e-9 and nearest_parts["width"] < 1e-9
+    # Off the shared pixels, the targets are the owner's.
+    chosen = nearest_label_targets(outputs, both)
+    only = ~(along_region | (owner["cos2"][0] < 0))
+    assert torch.equal(chosen["cos2"][0][only], owner["cos2"][0][only])
 
 
 def test_weights_round_trip_and_wrong_architecture(tmp_path):
@@ -218,7 +247,8 @@ def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys
     assert _train(tiny_dataset, tmp_path / "a", 2) == 0
     start = tmp_path / "a" / "best.pt"
     assert _train(tiny_dataset, tmp_path / "f", 1, seed=5, extra=("--init", str(start), "--lr", "1e-12",
-                                                                  "--label-overlap", "narrowest")) == 0
+                                                                  "--label-overlap", "narrowest",
+                                                                  "--angle-target", "nearest")) == 0
     assert _train(tiny_dataset, tmp_path / "s", 1, seed=5, extra=("--lr", "1e-12")) == 0
     given = torch.load(start, weights_only=True)["state_dict"]
     tuned, seeded = (torch.load(tmp_path / d / "last.pt", weights_only=True)["state_dict"] for d in "fs")
@@ -227,6 +257,7 @@ def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys
     assert not all(torch.allclose(given[k], seeded[k], atol=1e-6) for k in learned)
     stage = json.loads((tmp_path / "f" / "metrics.json").read_text())["stages"][0]
     assert stage["init"] == str(start) and stage["label_overlap"] == "narrowest"
+    assert stage["angle_target"] == "nearest"
     assert f"`{start}` (`--init`" in (tmp_path / "f" / "MODEL_CARD.md").read_text()
     # Weights of another architecture, or --init with --resume: clear errors.
     other = tmp_path / "g.pt"
