@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.grasp_rectangle import BACKGROUND_CLASS, UNKNOWN_CATEGORY, GraspRectangle
-from perception.polygon_raster import convex_polygon_mask_indices, convex_polygons_owner
+from perception.polygon_raster import convex_polygons_owner, convex_polygons_pixels
 
 #: The one width normaliser (px at the 224 px network input): width map = width_px / this, and back.
 #: It is also the largest representable opening W_max; wider grasps are clipped to it.
@@ -144,17 +144,22 @@ def covering_label_maps(rects: Sequence[GraspRectangle], shape_hw: tuple[int, in
     sin2 = np.zeros((max_labels, h, w), np.float32)
     width = np.zeros((max_labels, h, w), np.float32)
     valid = np.zeros((max_labels, h, w), bool)
-    count = np.zeros((h, w), np.int64)
-    for r in rects:
-        if r.quality <= 0:
-            continue
-        rows, cols = convex_polygon_mask_indices(filled_region(r).corners(), (h, w))
-        slot = count[rows, cols]
-        keep = slot < max_labels
-        rows, cols, slot = rows[keep], cols[keep], slot[keep]
-        cos2[slot, rows, cols] = np.cos(2.0 * r.theta_rad)
-        sin2[slot, rows, cols] = np.sin(2.0 * r.theta_rad)
-        width[slot, rows, cols] = width_to_map(r.width_px)
-        valid[slot, rows, cols] = True
-        count[rows, cols] += 1
+    labels = [r for r in rects if r.quality > 0]
+    if not labels:
+        return CoveringLabelMaps(cos2, sin2, width, valid)
+    label, rows, cols = convex_polygons_pixels(np.stack([filled_region(r).corners() for r in labels]), (h, w))
+    # Slot of each (label, pixel): how many earlier labels cover the same pixel (a stable sort by pixel
+    # keeps the labels' order within a pixel).
+    pixel = rows * w + cols
+    order = np.argsort(pixel, kind="stable")
+    run_start = np.r_[0, np.flatnonzero(np.diff(pixel[order])) + 1]
+    slot = np.empty_like(order)
+    slot[order] = np.arange(len(order)) - np.repeat(run_start, np.diff(np.r_[run_start, len(order)]))
+    keep = slot < max_labels
+    label, rows, cols, slot = label[keep], rows[keep], cols[keep], slot[keep]
+    theta = np.array([r.theta_rad for r in labels])
+    cos2[slot, rows, cols] = np.cos(2.0 * theta)[label]
+    sin2[slot, rows, cols] = np.sin(2.0 * theta)[label]
+    width[slot, rows, cols] = width_to_map(np.array([r.width_px for r in labels]))[label]
+    valid[slot, rows, cols] = True
     return CoveringLabelMaps(cos2, sin2, width, valid)

@@ -36,36 +36,50 @@ def convex_polygon_mask_indices(
     return rows, cols
 
 
+def convex_polygons_pixels(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int], *,
+                           max_elements: int = 4_000_000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(polygon index, row, column) of every pixel centre inside each of N convex polygons, polygon by polygon
+    in index order (the inside test of `convex_polygon_mask_indices`).
+
+    Args:
+        vertices_uv_px: (N, M, 2) vertices of N convex polygons with M >= 3 vertices each, (u, v) pixels.
+        shape_hw: (H, W) of the image; pixels outside it are dropped.
+        max_elements: the polygons are tested in groups of at most about this many window pixels (memory).
+    """
+    p = np.asarray(vertices_uv_px, dtype=float)
+    if p.ndim != 3 or p.shape[1] < 3 or p.shape[2] != 2:
+        raise ValueError(f"vertices must be (N, M>=3, 2) (u, v) pixels, got shape {p.shape}")
+    empty = np.zeros(0, dtype=np.int64)
+    if p.shape[0] == 0:
+        return empty, empty, empty
+    u0, u1, v0, v1 = _bounding_boxes(p, shape_hw)
+    index = np.flatnonzero((u1 >= u0) & (v1 >= v0))
+    if not len(index):
+        return empty, empty, empty
+    window = int((u1 - u0)[index].max() + 1) * int((v1 - v0)[index].max() + 1)
+    group = max(1, max_elements // window)
+    found = []
+    for start in range(0, len(index), group):
+        k = index[start:start + group]
+        n, rows, cols = _pixels_inside(p[k], u0[k], u1[k], v0[k], v1[k])
+        found.append((k[n], rows, cols))
+    return tuple(np.concatenate(part).astype(np.int64) for part in zip(*found))  # type: ignore[return-value]
+
+
 def convex_polygons_owner(vertices_uv_px: np.ndarray, shape_hw: tuple[int, int], *,
                           max_elements: int = 4_000_000) -> np.ndarray:
     """Per pixel, the index of the last of N convex polygons whose inside (as above) holds its centre.
 
-    Args:
-        vertices_uv_px: (N, M, 2) vertices of N convex polygons with M >= 3 vertices each, (u, v) pixels.
-        shape_hw: (H, W) of the image.
-        max_elements: the polygons are tested in groups of at most about this many window pixels (memory).
+    Args: as `convex_polygons_pixels`.
 
     Returns:
         (H, W) int64: the highest polygon index covering the pixel, -1 where none does. The inside test is
         the one `convex_polygon_mask_indices` uses, so the pixels are the same.
     """
-    p = np.asarray(vertices_uv_px, dtype=float)
     h, w = int(shape_hw[0]), int(shape_hw[1])
-    if p.ndim != 3 or p.shape[1] < 3 or p.shape[2] != 2:
-        raise ValueError(f"vertices must be (N, M>=3, 2) (u, v) pixels, got shape {p.shape}")
     owner = np.full(h * w, -1, dtype=np.int64)
-    if p.shape[0] == 0:
-        return owner.reshape(h, w)
-    u0, u1, v0, v1 = _bounding_boxes(p, shape_hw)
-    index = np.flatnonzero((u1 >= u0) & (v1 >= v0))
-    if not len(index):
-        return owner.reshape(h, w)
-    window = int((u1 - u0)[index].max() + 1) * int((v1 - v0)[index].max() + 1)
-    group = max(1, max_elements // window)
-    for start in range(0, len(index), group):
-        k = index[start:start + group]
-        n, rows, cols = _pixels_inside(p[k], u0[k], u1[k], v0[k], v1[k])
-        np.maximum.at(owner, rows * w + cols, k[n])
+    polygon, rows, cols = convex_polygons_pixels(vertices_uv_px, (h, w), max_elements=max_elements)
+    np.maximum.at(owner, rows * w + cols, polygon)
     return owner.reshape(h, w)
 
 
