@@ -6,6 +6,11 @@
 Smooth L1 is averaged over all pixels; the class term is a pixel-wise cross entropy with the background
 class down-weighted (most pixels are background) and `IGNORE_CLASS` pixels left out.
 
+Optional, off by default (not in Eq. 9): a hard-pixel quality term, `hard_quality` times the mean smooth L1
+of the `hard_quality_fraction` worst quality pixels of each image. The top-1 grasp is the quality map's
+peak, so what matters is the few pixels that outrank the labels (a peak on an object without labels) or
+fall below them (a label the map misses); the all-pixel mean gives them the weight of one pixel in 50,176.
+
 Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
 those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
 covered by several labels (a box's short-side and long-side grasps), and the owner is an arbitrary one of
@@ -39,6 +44,8 @@ class LossWeights:
     class_: float = 0.5
     background_class: float = 0.2   # weight of background pixels inside the cross entropy
     sparsity: float = 2e-3          # lambda of the L1 penalty on own-half BatchNorm gammas
+    hard_quality: float = 0.0       # weight of the hard-pixel quality term (0: off, Eq. 9 as the paper)
+    hard_quality_fraction: float = 0.02  # share of each image's pixels that the hard-pixel term averages
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -56,16 +63,30 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     parts: dict[str, torch.Tensor] = {}
     for name in ("quality", "cos2", "sin2", "width"):
         parts[name] = F.smooth_l1_loss(outputs[name].float().squeeze(1), targets[name])
+    if weights.hard_quality > 0:
+        parts["hard_quality"] = hard_pixel_loss(outputs["quality"].float().squeeze(1), targets["quality"],
+                                                weights.hard_quality_fraction)
     logits = outputs["class_logits"].float()
     class_weight = torch.ones(logits.shape[1], device=logits.device)
     class_weight[BACKGROUND_CLASS] = weights.background_class
     parts["class"] = F.cross_entropy(logits, targets["class_id"], weight=class_weight, ignore_index=IGNORE_CLASS)
     total = (weights.quality * parts["quality"] + weights.cos2 * parts["cos2"] + weights.sin2 * parts["sin2"]
              + weights.width * parts["width"] + weights.class_ * parts["class"])
+    if "hard_quality" in parts:
+        total = total + weights.hard_quality * parts["hard_quality"]
     if sparsity_penalty is not None:
         parts["sparsity"] = sparsity_penalty
         total = total + weights.sparsity * sparsity_penalty
     return total, {k: float(v.detach()) for k, v in parts.items()}
+
+
+def hard_pixel_loss(prediction: torch.Tensor, target: torch.Tensor, fraction: float) -> torch.Tensor:
+    """Mean smooth L1 over the `fraction` (0, 1] of each image's pixels where it is largest; (B, S, S) maps."""
+    if not 0 < fraction <= 1:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+    per_pixel = F.smooth_l1_loss(prediction, target, reduction="none").flatten(1)
+    k = max(1, round(fraction * per_pixel.shape[1]))
+    return per_pixel.topk(k, dim=1).values.mean()
 
 
 @torch.no_grad()

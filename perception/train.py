@@ -77,6 +77,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="weight of the class term of Eq. 9 (default: %(default)s)")
     p.add_argument("--background-weight", type=float, default=LossWeights().background_class,
                    help="weight of background pixels inside the class cross entropy (default: %(default)s)")
+    p.add_argument("--hard-quality-weight", type=float, default=LossWeights().hard_quality,
+                   help="weight of a hard-pixel quality term: the mean smooth L1 of each image's worst quality pixels "
+                        "(see perception.losses; default: %(default)s, off, Eq. 9 as the paper)")
+    p.add_argument("--hard-quality-fraction", type=float, default=LossWeights().hard_quality_fraction,
+                   help="share of each image's pixels in the hard-pixel term (default: %(default)s)")
     p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
@@ -103,6 +108,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--val-images must be >= 1")
     if not args.lr > 0:
         p.error("--lr must be > 0")
+    if not args.hard_quality_weight >= 0:
+        p.error("--hard-quality-weight must be >= 0")
+    if not 0 < args.hard_quality_fraction <= 1:
+        p.error("--hard-quality-fraction must be in (0, 1]")
     if args.init is not None and args.resume:
         p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
     if args.init is not None and not args.init.is_file():
@@ -292,7 +301,8 @@ def train(args: argparse.Namespace) -> dict:
         load_state_into(model, init["state_dict"], source=str(args.init))
     model = fast_path.prepare_model(model.to(device))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
-    weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight)
+    weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
+                          hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction)
     steps_per_epoch = len(train_ds) // args.batch_size
     state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
     if args.resume:

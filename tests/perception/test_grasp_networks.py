@@ -19,7 +19,7 @@ from perception.grasp_decoding import PredictedMaps, decode_grasps, find_peaks, 
 from perception.grasp_maps import covering_label_maps, rectangles_to_maps, width_to_map
 from perception.grasp_network import GraspNetwork, median_depth_m
 from perception.grasp_rectangle import GraspRectangle
-from perception.losses import grasp_loss, nearest_label_targets
+from perception.losses import LossWeights, grasp_loss, hard_pixel_loss, nearest_label_targets
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.models.channel_exchange import SharedConvExchange, exchange_channels, exchange_masks
 from perception.weights_io import WeightsError, load_weights, save_weights
@@ -101,6 +101,27 @@ def test_loss_is_zero_for_perfect_maps_and_ignores_unknown_class():
     assert float(total) < 1e-6 and set(parts) == {"quality", "cos2", "sin2", "width", "class"}
     wrong = dict(outputs, quality=outputs["quality"] + 0.5)
     assert float(grasp_loss(wrong, targets)[0]) > 0.1
+
+
+def test_the_hard_pixel_term_averages_only_the_worst_quality_pixels():
+    target = torch.zeros(2, 10, 10)
+    prediction = torch.zeros(2, 10, 10)
+    prediction[0, 0, :5] = 0.8        # image 0: five false peaks
+    prediction[1, 3, 3] = 0.4         # image 1: one
+    # 5 % of 100 pixels = 5 per image: all five of image 0, and image 1's one with four zeros.
+    expected = (5 * 0.5 * 0.8 ** 2 + 0.5 * 0.4 ** 2) / 10
+    assert math.isclose(float(hard_pixel_loss(prediction, target, 0.05)), expected, rel_tol=1e-6)
+    assert float(hard_pixel_loss(prediction, target, 0.05)) > 10 * float(torch.nn.functional.smooth_l1_loss(prediction, target))
+    with pytest.raises(ValueError):
+        hard_pixel_loss(prediction, target, 0.0)
+    outputs = {"quality": prediction[:, None], "cos2": target[:, None], "sin2": target[:, None], "width": target[:, None],
+               "class_logits": torch.zeros(2, 14, 10, 10).scatter_(1, torch.zeros(2, 1, 10, 10, dtype=torch.int64), 20.0)}
+    targets = {"quality": target, "cos2": target, "sin2": target, "width": target,
+               "class_id": torch.zeros(2, 10, 10, dtype=torch.int64)}
+    off_total, off_parts = grasp_loss(outputs, targets)
+    on_total, on_parts = grasp_loss(outputs, targets, LossWeights(hard_quality=2.0, hard_quality_fraction=0.05))
+    assert "hard_quality" not in off_parts and math.isclose(on_parts["hard_quality"], expected, rel_tol=1e-6)
+    assert math.isclose(float(on_total - off_total), 2.0 * expected, rel_tol=1e-5)
 
 
 def test_the_nearest_angle_target_measures_against_the_covering_label_nearest_the_prediction():
