@@ -141,7 +141,7 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
         ax_loss.plot(steps[k - 1:], smooth, lw=1.5, label=f"mean of {k}")
     ax_loss.set_yscale("log")
     ax_loss.set_xlabel("step")
-    ax_loss.set_ylabel("training loss (Eq. 9)")
+    ax_loss.set_ylabel("training loss (Eq. 9" + (" + hard-pixel term)" if history and "hard_quality" in history[-1] else ")"))
     ax_loss.legend()
     if validations:
         vs = [v["step"] for v in validations]
