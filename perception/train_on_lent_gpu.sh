@@ -9,7 +9,7 @@
 # dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
 # README), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
-# see perception.losses), INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
+# see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0), INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
 # LR (1e-3; lower it with INIT), OUT ($OUT). Python
 # packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS (.whl/, see the device tool's
 # README); they are installed into /tmp/site first. A second call made at once, while the machine is still
@@ -28,6 +28,7 @@ WORKERS=${WORKERS:-$(( $(nproc) > 1 ? $(nproc) - 1 : 1 ))}
 SPARSITY=${SPARSITY:-2e-4}
 LABEL_OVERLAP=${LABEL_OVERLAP:-later}
 ANGLE_TARGET=${ANGLE_TARGET:-owner}
+HARD_QUALITY_WEIGHT=${HARD_QUALITY_WEIGHT:-0}
 INIT=${INIT:-}
 LR=${LR:-1e-3}
 DATA=${DATA:-/tmp/cell_gpu_${SCENES}_${DATA_SEED}}
@@ -83,7 +84,7 @@ say "training $steps steps from step $done_steps (validation every $val_every)"
 timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
   "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
-    --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --angle-target "$ANGLE_TARGET" --quiet || say "training stopped early (exit $?)"
+    --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --angle-target "$ANGLE_TARGET" --hard-quality-weight "$HARD_QUALITY_WEIGHT" --quiet || say "training stopped early (exit $?)"
 say "training done"
 
 cp "$RUN/best.pt" "$OUT/cegrnet.pt"
