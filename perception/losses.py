@@ -63,16 +63,15 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     parts: dict[str, torch.Tensor] = {}
     for name in ("quality", "cos2", "sin2", "width"):
         parts[name] = F.smooth_l1_loss(outputs[name].float().squeeze(1), targets[name])
-    if weights.hard_quality > 0:
-        parts["hard_quality"] = hard_pixel_loss(outputs["quality"].float().squeeze(1), targets["quality"],
-                                                weights.hard_quality_fraction)
     logits = outputs["class_logits"].float()
     class_weight = torch.ones(logits.shape[1], device=logits.device)
     class_weight[BACKGROUND_CLASS] = weights.background_class
     parts["class"] = F.cross_entropy(logits, targets["class_id"], weight=class_weight, ignore_index=IGNORE_CLASS)
     total = (weights.quality * parts["quality"] + weights.cos2 * parts["cos2"] + weights.sin2 * parts["sin2"]
              + weights.width * parts["width"] + weights.class_ * parts["class"])
-    if "hard_quality" in parts:
+    if weights.hard_quality > 0:
+        parts["hard_quality"] = hard_pixel_loss(outputs["quality"].float().squeeze(1), targets["quality"],
+                                                weights.hard_quality_fraction)
         total = total + weights.hard_quality * parts["hard_quality"]
     if sparsity_penalty is not None:
         parts["sparsity"] = sparsity_penalty

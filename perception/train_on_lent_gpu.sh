@@ -9,7 +9,8 @@
 # dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
 # README), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
-# see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0), INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
+# see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
+# INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
 # LR (1e-3; lower it with INIT), OUT ($OUT). Python
 # packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS (.whl/, see the device tool's
 # README); they are installed into /tmp/site first. A second call made at once, while the machine is still
