@@ -82,6 +82,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(see perception.losses; default: %(default)s, off, Eq. 9 as the paper)")
     p.add_argument("--hard-quality-fraction", type=float, default=LossWeights().hard_quality_fraction,
                    help="share of each image's pixels in the hard-pixel term (default: %(default)s)")
+    p.add_argument("--regression-background-weight", type=float, default=LossWeights().regression_background,
+                   help="weight of pixels outside every label in the angle and width terms, in [0, 1] (0: labelled "
+                        "pixels only; see perception.losses; default: %(default)s, the all-pixel mean of Eq. 9)")
     p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
@@ -112,6 +115,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--hard-quality-weight must be >= 0")
     if not 0 < args.hard_quality_fraction <= 1:
         p.error("--hard-quality-fraction must be in (0, 1]")
+    if not 0 <= args.regression_background_weight <= 1:
+        p.error("--regression-background-weight must be in [0, 1]")
     if args.init is not None and args.resume:
         p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
     if args.init is not None and not args.init.is_file():
@@ -302,7 +307,8 @@ def train(args: argparse.Namespace) -> dict:
     model = fast_path.prepare_model(model.to(device))
     optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
-                          hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction)
+                          hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction,
+                          regression_background=args.regression_background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
     state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
     if args.resume:

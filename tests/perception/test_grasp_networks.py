@@ -124,6 +124,28 @@ def test_the_hard_pixel_term_averages_only_the_worst_quality_pixels():
     assert math.isclose(float(on_total - off_total), 2.0 * expected, rel_tol=1e-5)
 
 
+def test_the_regression_background_weight_scales_unlabelled_pixels_in_the_angle_and_width_terms():
+    target = torch.zeros(1, 10, 10)
+    quality = target.clone()
+    quality[0, 2, 2:6] = 1.0                          # four labelled pixels, cos2 target 1
+    cos2_target = quality.clone()
+    prediction = torch.zeros(1, 1, 10, 10)
+    prediction[0, 0, 2, 2:6] = 0.5                    # error 0.5 on each labelled pixel
+    prediction[0, 0, 8, :] = 0.2                      # and 0.2 on ten unlabelled ones
+    outputs = {"quality": quality[:, None], "cos2": prediction, "sin2": target[:, None], "width": target[:, None],
+               "class_logits": torch.zeros(1, 14, 10, 10).scatter_(1, torch.zeros(1, 1, 10, 10, dtype=torch.int64), 20.0)}
+    targets = {"quality": quality, "cos2": cos2_target, "sin2": target, "width": target,
+               "class_id": torch.zeros(1, 10, 10, dtype=torch.int64)}
+    labelled, unlabelled = 4 * 0.5 * 0.5 ** 2, 10 * 0.5 * 0.2 ** 2
+    _, eq9 = grasp_loss(outputs, targets)
+    assert math.isclose(eq9["cos2"], (labelled + unlabelled) / 100, rel_tol=1e-6)
+    _, only = grasp_loss(outputs, targets, LossWeights(regression_background=0.0))
+    assert math.isclose(only["cos2"], labelled / 4, rel_tol=1e-6)
+    _, some = grasp_loss(outputs, targets, LossWeights(regression_background=0.5))
+    assert math.isclose(some["cos2"], (labelled + 0.5 * unlabelled) / (4 + 0.5 * 96), rel_tol=1e-6)
+    assert eq9["quality"] == only["quality"] == some["quality"] == 0.0   # the quality term keeps every pixel
+
+
 def test_the_nearest_angle_target_measures_against_the_covering_label_nearest_the_prediction():
     along = GraspRectangle((30.0, 30.0), 0.0, 30.0, 12.0, category=4)           # cos2 = +1
     across = GraspRectangle((30.0, 30.0), math.pi / 2, 24.0, 12.0, category=4)  # cos2 = -1, owns the centre
