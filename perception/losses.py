@@ -11,11 +11,11 @@ of the `hard_quality_fraction` worst quality pixels of each image. The top-1 gra
 peak, so what matters is the few pixels that outrank the labels (a peak on an object without labels) or
 fall below them (a label the map misses); the all-pixel mean gives them the weight of one pixel in 50,176.
 
-Optional, off by default (not in Eq. 9): `regression_background` < 1 weights the pixels outside every label
-(target quality 0) by that much in the cos 2theta, sin 2theta and width terms, which become weighted means
-(0: labelled pixels only). Their targets there are 0 and they are about 98 % of the pixels, so the all-pixel
-mean pulls the angle vector towards zero where the labels are too; the decoder reads angle and width only at
-the quality peak.
+Optional, off by default (not in Eq. 9): `angle_background` and `width_background` < 1 weight the pixels
+outside every label (target quality 0) by that much in the cos 2theta and sin 2theta terms and in the width
+term, which become weighted means (0: labelled pixels only). The targets there are 0 and those pixels are
+about 98 % of the image, so the all-pixel mean pulls the prediction towards zero where the labels are too
+(the width head then opens too little); the decoder reads angle and width only at the quality peak.
 
 Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
 those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
@@ -52,7 +52,8 @@ class LossWeights:
     sparsity: float = 2e-3          # lambda of the L1 penalty on own-half BatchNorm gammas
     hard_quality: float = 0.0       # weight of the hard-pixel quality term (0: off, Eq. 9 as the paper)
     hard_quality_fraction: float = 0.02  # share of each image's pixels that the hard-pixel term averages
-    regression_background: float = 1.0  # weight of unlabelled pixels in the angle and width terms (1: Eq. 9)
+    angle_background: float = 1.0   # weight of unlabelled pixels in the cos 2theta and sin 2theta terms (1: Eq. 9)
+    width_background: float = 1.0   # weight of unlabelled pixels in the width term (1: Eq. 9)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -68,15 +69,14 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     if "covering_valid" in targets:
         targets = nearest_label_targets(outputs, targets)
     parts = {"quality": F.smooth_l1_loss(outputs["quality"].float().squeeze(1), targets["quality"])}
-    pixel_weight = None
-    if weights.regression_background != 1.0:
-        labelled = targets["quality"] > 0
-        pixel_weight = torch.where(labelled, 1.0, weights.regression_background)
-    for name in ("cos2", "sin2", "width"):
+    labelled = targets["quality"] > 0
+    for name, background in (("cos2", weights.angle_background), ("sin2", weights.angle_background),
+                             ("width", weights.width_background)):
         prediction = outputs[name].float().squeeze(1)
-        if pixel_weight is None:
+        if background == 1.0:
             parts[name] = F.smooth_l1_loss(prediction, targets[name])
         else:
+            pixel_weight = torch.where(labelled, 1.0, background)
             per_pixel = F.smooth_l1_loss(prediction, targets[name], reduction="none")
             parts[name] = (pixel_weight * per_pixel).sum() / pixel_weight.sum().clamp(min=1.0)
     logits = outputs["class_logits"].float()

@@ -48,6 +48,9 @@ from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
+#: What `--trainable` may leave to the optimiser: every parameter, or only the output heads.
+TRAINABLE_PARTS = ("all", "heads")
+
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m perception.train", description=__doc__.split("\n\n")[0],
@@ -82,9 +85,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(see perception.losses; default: %(default)s, off, Eq. 9 as the paper)")
     p.add_argument("--hard-quality-fraction", type=float, default=LossWeights().hard_quality_fraction,
                    help="share of each image's pixels in the hard-pixel term (default: %(default)s)")
-    p.add_argument("--regression-background-weight", type=float, default=LossWeights().regression_background,
-                   help="weight of pixels outside every label in the angle and width terms, in [0, 1] (0: labelled "
-                        "pixels only; see perception.losses; default: %(default)s, the all-pixel mean of Eq. 9)")
+    p.add_argument("--angle-background-weight", type=float, default=LossWeights().angle_background,
+                   help="weight of pixels outside every label in the cos 2theta and sin 2theta terms, in [0, 1] (0: "
+                        "labelled pixels only; see perception.losses; default: %(default)s, the all-pixel mean of Eq. 9)")
+    p.add_argument("--width-background-weight", type=float, default=LossWeights().width_background,
+                   help="the same for the width term (default: %(default)s)")
+    p.add_argument("--trainable", choices=TRAINABLE_PARTS, default="all",
+                   help="parameters the optimiser changes: all, or only the five output heads (the rest frozen, "
+                        "BatchNorm statistics included; use with --init; default: all)")
     p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
@@ -115,10 +123,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--hard-quality-weight must be >= 0")
     if not 0 < args.hard_quality_fraction <= 1:
         p.error("--hard-quality-fraction must be in (0, 1]")
-    if not 0 <= args.regression_background_weight <= 1:
-        p.error("--regression-background-weight must be in [0, 1]")
+    for name in ("angle_background_weight", "width_background_weight"):
+        if not 0 <= getattr(args, name) <= 1:
+            p.error(f"--{name.replace('_', '-')} must be in [0, 1]")
     if args.init is not None and args.resume:
         p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
+    if args.trainable == "heads" and args.init is None and not args.resume:
+        p.error("--trainable heads trains the heads of a network that is already trained: give --init WEIGHTS")
     if args.init is not None and not args.init.is_file():
         p.error(f"--init: {args.init} is not a file")
     if args.out is None:
@@ -129,6 +140,23 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
     """The shuffled order of the training images in `epoch` (seeded by seed and epoch)."""
     return np.random.default_rng([seed, epoch]).permutation(n)
+
+
+def trainable_parameters(model: torch.nn.Module, trainable: str) -> list[torch.nn.Parameter]:
+    """The parameters that `trainable` ("all" or "heads") lets the optimiser change; the others are frozen."""
+    keep = set(model.decoder.heads.parameters()) if trainable == "heads" else set(model.parameters())
+    for param in model.parameters():
+        param.requires_grad_(param in keep)
+    return [param for param in model.parameters() if param in keep]
+
+
+def set_training_mode(model: torch.nn.Module, trainable: str) -> None:
+    """Training mode for the trainable part; a frozen part stays in eval mode (BatchNorm statistics fixed)."""
+    if trainable == "heads":
+        model.eval()
+        model.decoder.heads.train()
+    else:
+        model.train()
 
 
 def plot_curves(history: list[dict], validations: list[dict], path: Path, title: str) -> None:
@@ -305,10 +333,10 @@ def train(args: argparse.Namespace) -> dict:
                                   f"not --model {args.model}")
         load_state_into(model, init["state_dict"], source=str(args.init))
     model = fast_path.prepare_model(model.to(device))
-    optimizer = torch.optim.Adam(model.parameters(), lr=args.lr)
+    optimizer = torch.optim.Adam(trainable_parameters(model, args.trainable), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
                           hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction,
-                          regression_background=args.regression_background_weight)
+                          angle_background=args.angle_background_weight, width_background=args.width_background_weight)
     steps_per_epoch = len(train_ds) // args.batch_size
     state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
     if args.resume:
@@ -332,6 +360,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "extra_train": extra_set_records(extra),
                                            "label_overlap": args.label_overlap,
                                            "angle_target": args.angle_target,
+                                           "trainable": args.trainable,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
@@ -348,14 +377,14 @@ def train(args: argparse.Namespace) -> dict:
     def validate() -> dict:
         net = GraspNetwork(model, config, precision=precision, device=device)
         result = evaluate_network(net, val_ds, progress=progress, desc="validate")
-        model.train()
+        set_training_mode(model, args.trainable)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
                   "class_accuracy": result["class_accuracy"]}
         if hasattr(model, "exchange_report"):
             record["exchange"] = model.exchange_report()
         return record
 
-    model.train()
+    set_training_mode(model, args.trainable)
     while state["step"] < args.steps:
         epoch, position = divmod(state["step"], steps_per_epoch)
         order = epoch_order(len(train_ds), args.seed, epoch)[position * args.batch_size: steps_per_epoch * args.batch_size]

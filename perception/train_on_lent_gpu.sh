@@ -10,7 +10,8 @@
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
 # README), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
 # see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
-# REGRESSION_BACKGROUND_WEIGHT (1, Eq. 9; 0: angle and width on labelled pixels only, see perception.losses),
+# ANGLE_BACKGROUND_WEIGHT and WIDTH_BACKGROUND_WEIGHT (1, Eq. 9; 0: those terms on labelled pixels only,
+# see perception.losses),
 # INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
 # LR (1e-3; lower it with INIT), OUT ($OUT). Python
 # packages missing there (mujoco, trimesh, ...) travel as wheels in WHEELS (.whl/, see the device tool's
@@ -31,7 +32,8 @@ SPARSITY=${SPARSITY:-2e-4}
 LABEL_OVERLAP=${LABEL_OVERLAP:-later}
 ANGLE_TARGET=${ANGLE_TARGET:-owner}
 HARD_QUALITY_WEIGHT=${HARD_QUALITY_WEIGHT:-0}
-REGRESSION_BACKGROUND_WEIGHT=${REGRESSION_BACKGROUND_WEIGHT:-1}
+ANGLE_BACKGROUND_WEIGHT=${ANGLE_BACKGROUND_WEIGHT:-1}
+WIDTH_BACKGROUND_WEIGHT=${WIDTH_BACKGROUND_WEIGHT:-1}
 INIT=${INIT:-}
 LR=${LR:-1e-3}
 DATA=${DATA:-/tmp/cell_gpu_${SCENES}_${DATA_SEED}}
@@ -88,7 +90,7 @@ timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
   "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
     --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --angle-target "$ANGLE_TARGET" --hard-quality-weight "$HARD_QUALITY_WEIGHT" \
-    --regression-background-weight "$REGRESSION_BACKGROUND_WEIGHT" --quiet || say "training stopped early (exit $?)"
+    --angle-background-weight "$ANGLE_BACKGROUND_WEIGHT" --width-background-weight "$WIDTH_BACKGROUND_WEIGHT" --quiet || say "training stopped early (exit $?)"
 say "training done"
 
 cp "$RUN/best.pt" "$OUT/cegrnet.pt"

@@ -124,7 +124,7 @@ def test_the_hard_pixel_term_averages_only_the_worst_quality_pixels():
     assert math.isclose(float(on_total - off_total), 2.0 * expected, rel_tol=1e-5)
 
 
-def test_the_regression_background_weight_scales_unlabelled_pixels_in_the_angle_and_width_terms():
+def test_the_background_weights_scale_unlabelled_pixels_in_the_angle_and_width_terms():
     target = torch.zeros(1, 10, 10)
     quality = target.clone()
     quality[0, 2, 2:6] = 1.0                          # four labelled pixels, cos2 target 1
@@ -139,11 +139,15 @@ def test_the_regression_background_weight_scales_unlabelled_pixels_in_the_angle_
     labelled, unlabelled = 4 * 0.5 * 0.5 ** 2, 10 * 0.5 * 0.2 ** 2
     _, eq9 = grasp_loss(outputs, targets)
     assert math.isclose(eq9["cos2"], (labelled + unlabelled) / 100, rel_tol=1e-6)
-    _, only = grasp_loss(outputs, targets, LossWeights(regression_background=0.0))
+    _, only = grasp_loss(outputs, targets, LossWeights(angle_background=0.0))
     assert math.isclose(only["cos2"], labelled / 4, rel_tol=1e-6)
-    _, some = grasp_loss(outputs, targets, LossWeights(regression_background=0.5))
+    _, some = grasp_loss(outputs, targets, LossWeights(angle_background=0.5))
     assert math.isclose(some["cos2"], (labelled + 0.5 * unlabelled) / (4 + 0.5 * 96), rel_tol=1e-6)
     assert eq9["quality"] == only["quality"] == some["quality"] == 0.0   # the quality term keeps every pixel
+    outputs["width"] = prediction                      # the width weight acts on the width term alone
+    _, width_only = grasp_loss(outputs, dict(targets, width=cos2_target), LossWeights(width_background=0.0))
+    assert math.isclose(width_only["width"], labelled / 4, rel_tol=1e-6)
+    assert math.isclose(width_only["cos2"], eq9["cos2"], rel_tol=1e-6)
 
 
 def test_the_nearest_angle_target_measures_against_the_covering_label_nearest_the_prediction():
@@ -309,6 +313,22 @@ def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys
     assert "holds a 'grconvnet' network" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         _train(tiny_dataset, tmp_path / "f", 2, extra=("--init", str(start), "--resume"))
+
+
+def test_trainable_heads_changes_the_heads_and_nothing_else(tiny_dataset, tmp_path):
+    assert _train(tiny_dataset, tmp_path / "a", 2) == 0
+    start = tmp_path / "a" / "best.pt"
+    assert _train(tiny_dataset, tmp_path / "h", 3, extra=("--init", str(start), "--trainable", "heads",
+                                                          "--width-background-weight", "0")) == 0
+    given = torch.load(start, weights_only=True)["state_dict"]
+    tuned = torch.load(tmp_path / "h" / "last.pt", weights_only=True)["state_dict"]
+    heads = [k for k in given if k.startswith("decoder.heads.")]
+    assert heads and not all(torch.equal(given[k], tuned[k]) for k in heads)
+    assert all(torch.equal(given[k], tuned[k]) for k in given if k not in heads)   # BN statistics too
+    stage = json.loads((tmp_path / "h" / "metrics.json").read_text())["stages"][0]
+    assert stage["trainable"] == "heads" and stage["loss_weights"]["width_background"] == 0.0
+    with pytest.raises(SystemExit):   # nothing to start from
+        _train(tiny_dataset, tmp_path / "n", 2, extra=("--trainable", "heads"))
 
 
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
