@@ -48,8 +48,8 @@ from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
-#: What `--trainable` may leave to the optimiser: every parameter, or only the output heads.
-TRAINABLE_PARTS = ("all", "heads")
+#: The output heads that `--train-only` may name (the keys of `GraspDecoder.heads`).
+HEAD_NAMES = ("quality", "cos2", "sin2", "width", "class_logits")
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -90,9 +90,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "labelled pixels only; see perception.losses; default: %(default)s, the all-pixel mean of Eq. 9)")
     p.add_argument("--width-background-weight", type=float, default=LossWeights().width_background,
                    help="the same for the width term (default: %(default)s)")
-    p.add_argument("--trainable", choices=TRAINABLE_PARTS, default="all",
-                   help="parameters the optimiser changes: all, or only the five output heads (the rest frozen, "
-                        "BatchNorm statistics included; use with --init; default: all)")
+    p.add_argument("--train-only", nargs="+", choices=HEAD_NAMES, default=None, metavar="HEAD",
+                   help=f"train only these output heads ({', '.join(HEAD_NAMES)}); the rest of the network is "
+                        "frozen, BatchNorm statistics included (use with --init; default: train everything)")
     p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
@@ -128,8 +128,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"--{name.replace('_', '-')} must be in [0, 1]")
     if args.init is not None and args.resume:
         p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
-    if args.trainable == "heads" and args.init is None and not args.resume:
-        p.error("--trainable heads trains the heads of a network that is already trained: give --init WEIGHTS")
+    if args.train_only and args.init is None and not args.resume:
+        p.error("--train-only trains heads of a network that is already trained: give --init WEIGHTS")
     if args.init is not None and not args.init.is_file():
         p.error(f"--init: {args.init} is not a file")
     if args.out is None:
@@ -142,19 +142,19 @@ def epoch_order(n: int, seed: int, epoch: int) -> np.ndarray:
     return np.random.default_rng([seed, epoch]).permutation(n)
 
 
-def trainable_parameters(model: torch.nn.Module, trainable: str) -> list[torch.nn.Parameter]:
-    """The parameters that `trainable` ("all" or "heads") lets the optimiser change; the others are frozen."""
-    keep = set(model.decoder.heads.parameters()) if trainable == "heads" else set(model.parameters())
+def trainable_parameters(model: torch.nn.Module, heads: list[str] | None) -> list[torch.nn.Parameter]:
+    """The parameters of the output `heads` (None: of the whole network); the others are frozen."""
+    keep = ({id(p) for name in heads for p in model.decoder.heads[name].parameters()} if heads
+            else {id(p) for p in model.parameters()})
     for param in model.parameters():
-        param.requires_grad_(param in keep)
-    return [param for param in model.parameters() if param in keep]
+        param.requires_grad_(id(param) in keep)
+    return [param for param in model.parameters() if id(param) in keep]
 
 
-def set_training_mode(model: torch.nn.Module, trainable: str) -> None:
-    """Training mode for the trainable part; a frozen part stays in eval mode (BatchNorm statistics fixed)."""
-    if trainable == "heads":
-        model.eval()
-        model.decoder.heads.train()
+def set_training_mode(model: torch.nn.Module, heads: list[str] | None) -> None:
+    """Training mode; with `heads`, the frozen rest stays in eval mode (BatchNorm statistics fixed)."""
+    if heads:
+        model.eval()   # the heads are plain convolutions: the mode changes nothing in them
     else:
         model.train()
 
@@ -333,7 +333,7 @@ def train(args: argparse.Namespace) -> dict:
                                   f"not --model {args.model}")
         load_state_into(model, init["state_dict"], source=str(args.init))
     model = fast_path.prepare_model(model.to(device))
-    optimizer = torch.optim.Adam(trainable_parameters(model, args.trainable), lr=args.lr)
+    optimizer = torch.optim.Adam(trainable_parameters(model, args.train_only), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
                           hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction,
                           angle_background=args.angle_background_weight, width_background=args.width_background_weight)
@@ -360,7 +360,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "extra_train": extra_set_records(extra),
                                            "label_overlap": args.label_overlap,
                                            "angle_target": args.angle_target,
-                                           "trainable": args.trainable,
+                                           "train_only": args.train_only,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
@@ -377,14 +377,14 @@ def train(args: argparse.Namespace) -> dict:
     def validate() -> dict:
         net = GraspNetwork(model, config, precision=precision, device=device)
         result = evaluate_network(net, val_ds, progress=progress, desc="validate")
-        set_training_mode(model, args.trainable)
+        set_training_mode(model, args.train_only)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
                   "class_accuracy": result["class_accuracy"]}
         if hasattr(model, "exchange_report"):
             record["exchange"] = model.exchange_report()
         return record
 
-    set_training_mode(model, args.trainable)
+    set_training_mode(model, args.train_only)
     while state["step"] < args.steps:
         epoch, position = divmod(state["step"], steps_per_epoch)
         order = epoch_order(len(train_ds), args.seed, epoch)[position * args.batch_size: steps_per_epoch * args.batch_size]

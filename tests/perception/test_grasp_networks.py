@@ -315,20 +315,20 @@ def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys
         _train(tiny_dataset, tmp_path / "f", 2, extra=("--init", str(start), "--resume"))
 
 
-def test_trainable_heads_changes_the_heads_and_nothing_else(tiny_dataset, tmp_path):
+def test_train_only_changes_the_named_heads_and_nothing_else(tiny_dataset, tmp_path):
     assert _train(tiny_dataset, tmp_path / "a", 2) == 0
     start = tmp_path / "a" / "best.pt"
-    assert _train(tiny_dataset, tmp_path / "h", 3, extra=("--init", str(start), "--trainable", "heads",
+    assert _train(tiny_dataset, tmp_path / "h", 3, extra=("--init", str(start), "--train-only", "width", "cos2",
                                                           "--width-background-weight", "0")) == 0
     given = torch.load(start, weights_only=True)["state_dict"]
     tuned = torch.load(tmp_path / "h" / "last.pt", weights_only=True)["state_dict"]
-    heads = [k for k in given if k.startswith("decoder.heads.")]
-    assert heads and not all(torch.equal(given[k], tuned[k]) for k in heads)
-    assert all(torch.equal(given[k], tuned[k]) for k in given if k not in heads)   # BN statistics too
+    named = [k for k in given if k.startswith(("decoder.heads.width.", "decoder.heads.cos2."))]
+    assert len(named) == 4 and all(not torch.equal(given[k], tuned[k]) for k in named)
+    assert all(torch.equal(given[k], tuned[k]) for k in given if k not in named)   # BN statistics too
     stage = json.loads((tmp_path / "h" / "metrics.json").read_text())["stages"][0]
-    assert stage["trainable"] == "heads" and stage["loss_weights"]["width_background"] == 0.0
+    assert stage["train_only"] == ["width", "cos2"] and stage["loss_weights"]["width_background"] == 0.0
     with pytest.raises(SystemExit):   # nothing to start from
-        _train(tiny_dataset, tmp_path / "n", 2, extra=("--trainable", "heads"))
+        _train(tiny_dataset, tmp_path / "n", 2, extra=("--train-only", "width"))
 
 
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
