@@ -69,16 +69,16 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
     if "covering_valid" in targets:
         targets = nearest_label_targets(outputs, targets)
     parts = {"quality": F.smooth_l1_loss(outputs["quality"].float().squeeze(1), targets["quality"])}
-    labelled = targets["quality"] > 0
+    pixel_weights = {b: torch.where(targets["quality"] > 0, 1.0, b)   # one map per weight other than 1 (Eq. 9)
+                     for b in {weights.angle_background, weights.width_background} if b != 1.0}
     for name, background in (("cos2", weights.angle_background), ("sin2", weights.angle_background),
                              ("width", weights.width_background)):
         prediction = outputs[name].float().squeeze(1)
         if background == 1.0:
             parts[name] = F.smooth_l1_loss(prediction, targets[name])
         else:
-            pixel_weight = torch.where(labelled, 1.0, background)
             per_pixel = F.smooth_l1_loss(prediction, targets[name], reduction="none")
-            parts[name] = (pixel_weight * per_pixel).sum() / pixel_weight.sum().clamp(min=1.0)
+            parts[name] = (pixel_weights[background] * per_pixel).sum() / pixel_weights[background].sum().clamp(min=1.0)
     logits = outputs["class_logits"].float()
     class_weight = torch.ones(logits.shape[1], device=logits.device)
     class_weight[BACKGROUND_CLASS] = weights.background_class
