@@ -9,7 +9,10 @@ scores every scene under --data (for a dataset made only for testing). Grasp acc
 metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
 ground-truth grasp (`perception.grasp_evaluation`), which also sorts the wrong top-1 grasps by where they went
 wrong ("misses": far from every label, near one but for its angle or opening, ...). ms_median is one
-batch-1 forward pass at 224x224.
+batch-1 forward pass at 224x224 (with --views N, the N passes of one image's views together).
+
+--views N averages the maps over N turned and mirrored copies of each image (`perception.test_time_views`):
+test-time augmentation, N forward passes per image. The default, 1, is the paper's single pass.
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
     p.add_argument("--json", type=Path, default=None, help="write the results here")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
+    p.add_argument("--views", type=int, choices=(1, 2, 4, 8), default=1,
+                   help="test-time views averaged per image (default: 1, a single pass; see perception.test_time_views)")
     p.add_argument("--max-images", type=int, default=None, help="score at most N images of the split")
     p.add_argument("--timing-images", type=int, default=30, help="images timed for ms_median (default: 30)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
@@ -63,11 +68,11 @@ def split_images(args: argparse.Namespace):
 
 
 def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace) -> dict:
-    net = GraspNetwork.load(path, precision=args.precision)
+    net = GraspNetwork.load(path, precision=args.precision, views=args.views)
     scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}")
     timing = time_inference(net, dataset, images=args.timing_images)
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
-             "split": args.split, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
+             "split": args.split, "views": args.views, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
              "misses": scores["misses"], **timing}
     if hasattr(net.model, "exchange_report"):
@@ -77,9 +82,9 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
 
 
 def table(entries: list[dict]) -> str:
-    rows = [("weights", "model", "split", "images", "grasp acc", "class acc", "ms median", "precision")]
+    rows = [("weights", "model", "split", "views", "images", "grasp acc", "class acc", "ms median", "precision")]
     for e in entries:
-        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e["images"]),
+        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), str(e["images"]),
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
                      f"{e['ms_median']:.1f}", e["precision"]))

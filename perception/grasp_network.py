@@ -25,6 +25,7 @@ from perception.grasp_rectangle import GraspRectangle
 from perception.image_crop import CropTransform
 from perception.models import ModelConfig
 from perception.network_input import prepare_network_input
+from perception.test_time_views import average_views, stack_views, views_for
 from perception.weights_io import load_weights
 
 #: Half side of the window whose median valid depth gives a grasp's depth, camera px.
@@ -78,26 +79,35 @@ class GraspNetwork:
     """A trained grasp network ready for inference on the chosen precision ("auto", "fast" or "fp32").
 
     `device` is where the model already is or is moved to (the CPU unless a training run on a GPU
-    validates with it); inputs go there and the maps come back to the CPU as numpy.
+    validates with it); inputs go there and the maps come back to the CPU as numpy. `views` (1, 2, 4 or 8)
+    averages the maps over that many turned and mirrored copies of each input (`perception.test_time_views`;
+    1, the default, is the single pass of the paper; n views cost n passes).
     """
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto",
-                 device: torch.device | str = "cpu"):
+                 device: torch.device | str = "cpu", views: int = 1):
         self.config = config
+        self.views = views_for(views)
         self.device = fast_path.resolve_device(device)
         self.precision = fast_path.resolve_precision(precision, self.device)
         self.model = fast_path.prepare_model(model.eval().to(self.device))
 
     @classmethod
-    def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None) -> "GraspNetwork":
+    def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None,
+             views: int = 1) -> "GraspNetwork":
         model, config, _ = load_weights(path, expect=expect)
-        return cls(model, config, precision=precision)
+        return cls(model, config, precision=precision, views=views)
 
     @torch.inference_mode()
     def forward(self, x: torch.Tensor) -> dict[str, np.ndarray]:
         """Raw output maps (float32 numpy, (B, C, S, S)) of a batch of network inputs (B, 4, S, S)."""
+        x = x.to(self.device)
+        if len(self.views) > 1:
+            x = stack_views(x, self.views)
         with fast_path.autocast(self.precision, self.device):
-            out = self.model(fast_path.prepare_input(x.to(self.device)))
+            out = self.model(fast_path.prepare_input(x))
+        if len(self.views) > 1:
+            out = average_views(out, self.views)
         return {k: v.float().contiguous().cpu().numpy() for k, v in out.items()}
 
     def predict(self, rgb: np.ndarray, depth_m: np.ndarray, *, center_uv: tuple[float, float] | None = None,

@@ -454,3 +454,16 @@ def test_the_lent_gpu_script_is_valid_bash_and_stops_before_training_when_the_bu
     log = (tmp_path / "out" / "log.txt").read_text()
     assert f"dataset {tiny_dataset} ready" in log and "no training" in log
     assert not (tmp_path / "out" / "cegrnet.pt").exists()
+
+
+def test_evaluate_with_test_time_views_records_them(tiny_dataset, tmp_path, capsys):
+    torch.manual_seed(0)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    out = tmp_path / "eval.json"
+    assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--views", "2",
+                          "--max-images", "2", "--json", str(out), "--timing-images", "1", "--quiet"]) == 0
+    assert json.loads(out.read_text())["results"][0]["views"] == 2
+    with pytest.raises(SystemExit):
+        evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--views", "3"])
+    assert "invalid choice" in capsys.readouterr().err
