@@ -26,7 +26,7 @@ from cell.cli import keep_nominal_appearance, user_errors
 from cell.config import CellConfig
 from cell.episode import EpisodeConfig
 from cell.exceptions import ConfigError
-from cell.planners import PLANNER_NAMES, make_planner
+from cell.planners import COMPARED_BY_DEFAULT, PLANNER_NAMES, make_planner
 from cell.run_episode import parse_targets
 
 
@@ -91,8 +91,8 @@ def cell_config(seed: int, args: argparse.Namespace) -> CellConfig:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cell.compare", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--planners", default=",".join(PLANNER_NAMES), metavar="A,B",
-                        help=f"planners to compare (default %(default)s)")
+    parser.add_argument("--planners", default=",".join(COMPARED_BY_DEFAULT), metavar="A,B",
+                        help=f"planners to compare, of {', '.join(PLANNER_NAMES)} (default %(default)s)")
     parser.add_argument("--seeds", default="0-4", help="seeds, e.g. 0-4 or 0,3,7 (default %(default)s)")
     parser.add_argument("--objects", type=int, default=40, metavar="N", help="objects per episode (default %(default)s)")
     parser.add_argument("--conveyor-speed", type=float, default=0.1, metavar="M_PER_S",

@@ -83,7 +83,7 @@ class NetworkPlanner:
 
     def __init__(self, name: str, *, grasp_weights: Path | str, detector_weights: Path | str = DETECTOR_WEIGHTS,
                  precision: str = "auto", top_k: int = TOP_K, tau: float = TAU, depth_fit: bool = True,
-                 detector=None):
+                 detector=None, views: int = 1):
         from perception.grasp_network import GraspNetwork
 
         self.name = name
@@ -94,7 +94,7 @@ class NetworkPlanner:
                 raise ConfigError(f"planner {name!r}: {what} weights {path} not found; train them with "
                                   f"{'python -m perception.train' if what == 'grasp network' else 'python -m perception.train_detector'}"
                                   f" (see the README)")
-        self.net = GraspNetwork.load(grasp_weights, precision=precision)
+        self.net = GraspNetwork.load(grasp_weights, precision=precision, views=views)
         if detector is None:
             from perception.detection.detector import Detector
 
@@ -457,9 +457,18 @@ def _arm_fraction(arm: np.ndarray, box_xyxy_px) -> float:
     return float(arm[y0:y1 + 1, x0:x1 + 1].mean())
 
 
+TEST_TIME_VIEWS_SUFFIX = "_views8"
+"""A planner name ending in this averages the grasp maps over 8 turned and mirrored views
+(`perception.test_time_views`): 8 forward passes per look instead of 1."""
+
+
 def make_network_planner(name: str) -> NetworkPlanner:
     """`cegrnet` or `grconvnet` with the shipped weights; `cegrnet_nofit`: CE-GR-NET's grasps as decoded,
-    without the depth fit (an ablation that shows what the fit adds)."""
-    if name == "cegrnet_nofit":
-        return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS["cegrnet"], depth_fit=False)
-    return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS[name])
+    without the depth fit (an ablation that shows what the fit adds); `..._views8`: the same with 8
+    test-time views."""
+    base, views = name, 1
+    if name.endswith(TEST_TIME_VIEWS_SUFFIX):
+        base, views = name[: -len(TEST_TIME_VIEWS_SUFFIX)], 8
+    if base == "cegrnet_nofit":
+        return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS["cegrnet"], depth_fit=False, views=views)
+    return NetworkPlanner(name, grasp_weights=GRASP_WEIGHTS[base], views=views)

@@ -157,3 +157,14 @@ def test_a_grasp_beside_a_rail_is_raised_to_clear_it_or_refused(rail_height_m, t
         position, width, top_z = fit
         assert position[2] == pytest.approx(tcp_z_m, abs=2e-3)
         assert width == pytest.approx(0.06, abs=4e-3) and top_z == pytest.approx(0.06, abs=1e-3)
+
+
+def test_the_views8_planners_average_eight_views_and_compare_leaves_them_out_by_default():
+    from cell.planners import COMPARED_BY_DEFAULT, PLANNER_NAMES, make_planner
+
+    for name, fit in (("cegrnet_views8", True), ("cegrnet_nofit_views8", False)):
+        planner = make_planner(name)
+        assert planner.name == name and len(planner.net.views) == 8 and planner.depth_fit is fit
+    assert len(make_planner("cegrnet").net.views) == 1
+    assert set(COMPARED_BY_DEFAULT) < set(PLANNER_NAMES)
+    assert not any(name.endswith("_views8") for name in COMPARED_BY_DEFAULT)
