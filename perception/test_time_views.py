@@ -3,10 +3,10 @@
 A view is a horizontal flip (u -> S - 1 - u) or not, then `quarter_turns` turns of 90 degrees
 counter-clockwise on screen about the image centre, the same geometry as the training augmentation
 (`perception.grasp_dataset`: flips, and rotations by any angle). Each view's output maps are turned back
-to the input's pixels; a grasp angle theta seen in a view is theta' = s (theta + k pi/2) with s = -1 for a
-flip, so its cos 2theta' and sin 2theta' are mapped back by the sign (-1)^k on both and a flip's -1 on
-sin 2theta. The mean over the views is an exact symmetrisation: for the 8 views of `VIEW_SETS[8]`, the
-maps of a turned or mirrored image are the turned or mirrored maps.
+to the input's pixels. A grasp angle theta becomes theta' = s theta + k pi/2 in a view of k quarter turns
+(s = -1 with a flip, else 1), so the view's cos 2theta' and sin 2theta' map back by the sign (-1)^k on both
+and s on sin 2theta. The mean over the views is an exact symmetrisation: with the 8 views of
+`VIEW_SETS[8]`, the maps of a turned or mirrored image are the turned or mirrored maps.
 
     VIEW_SETS = {1: no augmentation, 2: identity + flip, 4: the four quarter turns, 8: all of them, flipped too}
 
