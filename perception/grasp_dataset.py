@@ -23,7 +23,9 @@ Validation (`train=False`) applies no augmentation at all (REFERENCE.md section 
 
 Item (a dict): "input" float32 (4, S, S) = RGB (3) then depth (1), each in [-1, 1]; "rgb" (3, S, S);
 "depth" (1, S, S); "targets" dict of float32 (S, S) "quality", "cos2", "sin2", "width" and int64 (S, S)
-"class_id" (0 background, 1..13, 255 ignore); "rectangles": the GraspRectangles in crop pixels;
+"class_id" (0 background, 1..13, 255 ignore) and float32 (S, S) "ungraspable" (1 on the pixels of objects
+without labels, where the quality target is 0, from the sample's `ungraspable_mask` moved with the same
+geometry as the depth; all 0 when the sample has no mask); "rectangles": the GraspRectangles in crop pixels;
 "transform": the CropTransform (crop -> camera image of the *augmented* image); "image_id"; "index".
 `collate_grasp_batch` stacks tensors and keeps rectangles, transforms and ids as lists.
 
@@ -47,6 +49,7 @@ from perception.exceptions import EmptyDatasetError
 from perception.formats.sample import GraspSample
 from perception.grasp_maps import OVERLAP_RULES, covering_label_maps, rectangles_to_maps
 from perception.grasp_rectangle import GraspRectangle
+from perception.image_crop import crop_and_resize
 from perception.network_input import prepare_network_input
 
 #: Side of the network input, px.
@@ -217,6 +220,20 @@ def augment_sample(
     return rgb, depth_m, rects, (float(center[0]), float(center[1])), crop
 
 
+def augment_mask(mask: np.ndarray, center_uv: tuple[float, float], aug: Augmentation) -> np.ndarray:
+    """A bool (H, W) camera-image mask moved as `augment_sample` moves the depth (flip, then nearest
+    rotation about the flipped centre); outside the image: False. `center_uv` is the crop centre before
+    augmentation."""
+    m = np.asarray(mask, dtype=np.uint8)
+    center = np.asarray(center_uv, dtype=float)
+    if aug.flip:
+        m = m[:, ::-1].copy()
+        center = np.array([m.shape[1] - 1 - center[0], center[1]])
+    if aug.rotation_rad != 0.0:
+        m = rotate_image(m, center, aug.rotation_rad, order=0)
+    return m > 0
+
+
 # --- the dataset --------------------------------------------------------------------------------------
 
 class GraspDataset(Dataset):
@@ -281,12 +298,21 @@ class GraspDataset(Dataset):
         crop_px = self.crop_px if self.crop_px is not None else min(sample.shape_hw)
         center = crop_center_of(sample, self.crop_center)
         rgb, depth, rects = sample.rgb, sample.depth_m, list(sample.rectangles)
+        mask = sample.ungraspable_mask
         if self.train:
-            rgb, depth, rects, center, crop_px = augment_sample(rgb, depth, rects, center, crop_px,
-                                                                self.augmentation_for(index))
+            aug = self.augmentation_for(index)
+            if mask is not None:
+                mask = augment_mask(mask, center, aug)
+            rgb, depth, rects, center, crop_px = augment_sample(rgb, depth, rects, center, crop_px, aug)
         net = prepare_network_input(rgb, depth, center_uv=center, crop_px=crop_px, out_px=self.out_px)
         crop_rects = [net.transform.rectangle_to_crop(r) for r in rects]
         maps = rectangles_to_maps(crop_rects, (self.out_px, self.out_px), overlap=self.label_overlap)
+        if mask is None:
+            ungraspable = np.zeros((self.out_px, self.out_px), dtype=np.float32)
+        else:
+            mask_crop, _ = crop_and_resize(mask.astype(np.uint8), center_uv=center, crop_px=crop_px,
+                                           out_px=self.out_px, interpolation="nearest")
+            ungraspable = ((mask_crop > 0) & (maps.quality == 0)).astype(np.float32)
         rgb_t = torch.from_numpy(np.ascontiguousarray(net.rgb))
         depth_t = torch.from_numpy(np.ascontiguousarray(net.depth))
         targets = {
@@ -295,6 +321,7 @@ class GraspDataset(Dataset):
             "sin2": torch.from_numpy(maps.sin2),
             "width": torch.from_numpy(maps.width),
             "class_id": torch.from_numpy(maps.class_id.astype(np.int64)),
+            "ungraspable": torch.from_numpy(ungraspable),
         }
         if self.covering_labels:
             covering = covering_label_maps(crop_rects, (self.out_px, self.out_px))
@@ -343,7 +370,8 @@ def make_data_loader(
 
 
 __all__ = [
-    "NETWORK_INPUT_PX", "NO_AUGMENTATION", "Augmentation", "AugmentationConfig", "GraspDataset", "augment_sample",
+    "NETWORK_INPUT_PX", "NO_AUGMENTATION", "Augmentation", "AugmentationConfig", "GraspDataset", "augment_mask",
+    "augment_sample",
     "channel_means", "collate_grasp_batch", "crop_center_of", "flip_rectangle", "jitter_colour", "make_data_loader",
     "rotate_image", "rotate_rectangle",
 ]

@@ -17,6 +17,11 @@ term, which become weighted means (0: labelled pixels only). The targets there a
 about 98 % of the image, so the all-pixel mean pulls the prediction towards zero where the labels are too
 (the width head then opens too little); the decoder reads angle and width only at the quality peak.
 
+Optional, off by default (not in Eq. 9): an ungraspable-object quality term, `ungraspable_quality` times the
+mean smooth L1 of the quality over the pixels of objects without labels (target "ungraspable", from the
+cell's instance masks; 0 when a batch has none). A peak there is a wrong top-1 grasp, and those pixels are
+a few per cent of the image, so in the all-pixel mean the belt, which is easy, outweighs them.
+
 Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
 those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
 covered by several labels (a box's short-side and long-side grasps), and the owner is an arbitrary one of
@@ -54,6 +59,7 @@ class LossWeights:
     hard_quality_fraction: float = 0.02  # share of each image's pixels that the hard-pixel term averages
     angle_background: float = 1.0   # weight of unlabelled pixels in the cos 2theta and sin 2theta terms (1: Eq. 9)
     width_background: float = 1.0   # weight of unlabelled pixels in the width term (1: Eq. 9)
+    ungraspable_quality: float = 0.0  # weight of the ungraspable-object quality term (0: off, Eq. 9 as the paper)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -89,6 +95,10 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
         parts["hard_quality"] = hard_pixel_loss(outputs["quality"].float().squeeze(1), targets["quality"],
                                                 weights.hard_quality_fraction)
         total = total + weights.hard_quality * parts["hard_quality"]
+    if weights.ungraspable_quality > 0:
+        parts["ungraspable_quality"] = masked_mean_loss(outputs["quality"].float().squeeze(1), targets["quality"],
+                                                        targets["ungraspable"])
+        total = total + weights.ungraspable_quality * parts["ungraspable_quality"]
     if sparsity_penalty is not None:
         parts["sparsity"] = sparsity_penalty
         total = total + weights.sparsity * sparsity_penalty
@@ -102,6 +112,12 @@ def hard_pixel_loss(prediction: torch.Tensor, target: torch.Tensor, fraction: fl
     per_pixel = F.smooth_l1_loss(prediction, target, reduction="none").flatten(1)
     k = max(1, round(fraction * per_pixel.shape[1]))
     return per_pixel.topk(k, dim=1).values.mean()
+
+
+def masked_mean_loss(prediction: torch.Tensor, target: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean smooth L1 over the pixels where `mask` (same shape, 0/1) is 1; 0 when there is none."""
+    per_pixel = F.smooth_l1_loss(prediction, target, reduction="none")
+    return (per_pixel * mask).sum() / mask.sum().clamp(min=1.0)
 
 
 @torch.no_grad()

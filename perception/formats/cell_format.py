@@ -8,10 +8,12 @@ One directory per scene, `scene_XXXXX/` (any depth below the dataset root), hold
                    on screen; category 0..13, or -1 when unknown); blank lines and lines starting with '#'
                    are ignored
     boxes.json     detection boxes (not read here: the grasp sample does not need them)
-    instances.png  instance segmentation (not read here)
+    instances.png  instance segmentation, uint16 (0 background, else the object's id in scene.json)
     scene.json     scene metadata (optional for this reader)
 
-Only rgb.png, depth.tiff and grasps.txt are required to read a grasp sample.
+Only rgb.png, depth.tiff and grasps.txt are required to read a grasp sample. When instances.png and
+scene.json's "objects" (each with its "id" and its number of "rectangles") are there too, the sample's
+`ungraspable_mask` marks the pixels of the objects without a single label (`ungraspable_mask`).
 
 Object key (for object-wise splits): every scene of the cell holds its own procedurally generated objects,
 so no object appears in two scenes and grouping by object is grouping by scene. The object key is
@@ -28,6 +30,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from perception.exceptions import DatasetError, EmptyDatasetError, InvalidGraspError
 from perception.formats.image_files import read_depth_tiff, read_rgb_png, write_depth_tiff, write_rgb_png
@@ -103,6 +106,26 @@ def _read_scene_record(path: Path) -> dict:
     return record
 
 
+def ungraspable_mask(instances: np.ndarray, objects: Sequence[dict]) -> np.ndarray:
+    """bool (H, W): the pixels of `instances` (uint16 ids) that belong to objects with no rectangle."""
+    ids = [int(o["id"]) for o in objects if int(o.get("rectangles", 0)) == 0]
+    return np.isin(instances, np.asarray(ids, dtype=np.int64)) if ids else np.zeros(instances.shape, dtype=bool)
+
+
+def _read_ungraspable_mask(paths: dict[str, Path], record: dict, shape_hw: tuple[int, int]) -> np.ndarray | None:
+    objects = record.get("objects")
+    if not paths["instances"].is_file() or not isinstance(objects, list):
+        return None
+    try:
+        instances = np.asarray(Image.open(paths["instances"]))
+        mask = ungraspable_mask(instances, objects)
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise DatasetError(paths["instances"], f"unreadable instance mask or scene objects: {exc}") from exc
+    if mask.shape != tuple(shape_hw):
+        raise DatasetError(paths["instances"], f"instances are {mask.shape[::-1]} px, RGB is {shape_hw[::-1]} px")
+    return mask
+
+
 def read_cell_sample(scene_dir: str | Path) -> GraspSample:
     """One scene of the cell layout as a `GraspSample` (image_id = directory name; object key: module doc)."""
     scene_dir = Path(scene_dir)
@@ -112,11 +135,13 @@ def read_cell_sample(scene_dir: str | Path) -> GraspSample:
     if depth.shape != rgb.shape[:2]:
         raise DatasetError(paths["depth"], f"depth is {depth.shape[::-1]} px, RGB is {rgb.shape[1::-1]} px")
     rects = read_cell_grasps(paths["grasps"])
-    object_key = _read_scene_record(paths["scene"]).get("object_key")
+    record = _read_scene_record(paths["scene"])
+    object_key = record.get("object_key")
     if not isinstance(object_key, str) or not object_key:
         object_key = scene_dir.name
     return GraspSample(image_id=scene_dir.name, object_key=object_key, rgb=rgb, depth_m=depth,
-                       rectangles=tuple(rects), directory=scene_dir)
+                       rectangles=tuple(rects), directory=scene_dir,
+                       ungraspable_mask=_read_ungraspable_mask(paths, record, rgb.shape[:2]))
 
 
 def find_cell_scenes(root: str | Path) -> list[Path]:
@@ -173,5 +198,6 @@ def write_cell_sample(
 
 __all__ = [
     "find_cell_scenes", "iter_cell", "read_cell_grasps", "read_cell_sample", "sample_paths", "scene_dir_name",
+    "ungraspable_mask",
     "write_cell_grasps", "write_cell_sample",
 ]

@@ -21,6 +21,8 @@ class GraspSample:
         depth_m: float32 (H, W) depth in metres, aligned with `rgb`; 0 or NaN where missing.
         rectangles: ground-truth grasp rectangles in (u, v) pixels of this image.
         directory: directory the sample was read from.
+        ungraspable_mask: bool (H, W), the pixels of objects on which the labeller found no grasp (so a grasp
+            there is wrong by the metric); None when the layout does not tell (every layout but the cell's).
     """
 
     image_id: str
@@ -29,6 +31,7 @@ class GraspSample:
     depth_m: np.ndarray
     rectangles: tuple[GraspRectangle, ...]
     directory: Path
+    ungraspable_mask: np.ndarray | None = None
 
     @property
     def shape_hw(self) -> tuple[int, int]:

@@ -331,6 +331,19 @@ def test_train_only_changes_the_named_heads_and_nothing_else(tiny_dataset, tmp_p
         _train(tiny_dataset, tmp_path / "n", 2, extra=("--train-only", "width"))
 
 
+def test_the_ungraspable_term_reaches_training_from_the_cell_instance_masks(tiny_dataset, tmp_path):
+    from perception.formats.autodetect import LazySamples
+    masks = [s.ungraspable_mask for s in LazySamples(tiny_dataset)]
+    assert all(m is not None for m in masks) and sum(int(m.sum()) for m in masks) > 0, "no object without labels"
+    assert _train(tiny_dataset, tmp_path / "u", 2, extra=("--ungraspable-weight", "2")) == 0
+    history = json.loads((tmp_path / "u" / "history.json").read_text())
+    assert all("ungraspable_quality" in h for h in history)
+    stage = json.loads((tmp_path / "u" / "metrics.json").read_text())["stages"][0]
+    assert stage["loss_weights"]["ungraspable_quality"] == 2.0
+    with pytest.raises(SystemExit):
+        _train(tiny_dataset, tmp_path / "n", 2, extra=("--ungraspable-weight", "-1"))
+
+
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
