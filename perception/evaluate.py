@@ -74,7 +74,7 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
              "split": args.split, "views": args.views, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
-             "misses": scores["misses"], **timing}
+             "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"], **timing}
     if hasattr(net.model, "exchange_report"):
         entry["exchange"] = net.model.exchange_report()
     entry["per_image"] = scores["per_image"]
@@ -112,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{Path(e['weights']).name} wrong top-1 grasps: {sum(m.values())} of {e['images']}: "
               f"{m['far_from_labels']} farther than {NEAR_LABEL_PX:g} px from every label, "
               f"{m['near_label_angle']} near a label but for its angle, {m['near_label_opening']} but for its "
-              f"opening, {m['near_label_other']} near a label otherwise, {m['no_grasp']} without a grasp")
+              f"opening, {m['near_label_other']} near a label otherwise, {m['no_grasp']} without a grasp; "
+              f"{e['wrong_on_unlabelled_objects']} of them on an object without labels")
         for i, r in enumerate(e.get("exchange") or []):
             print(f"{Path(e['weights']).name} exchange layer {i + 1}: {r['rgb_under_threshold']}/{r['channels'] // 2} RGB "
                   f"and {r['depth_under_threshold']}/{r['channels'] // 2} depth own-half gammas under the threshold; "

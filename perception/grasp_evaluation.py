@@ -11,6 +11,8 @@ crop cannot be scored and are skipped (their number is reported).
 Each wrong top-1 grasp is also sorted by where it went wrong (`MISS_KINDS`, see `classify_miss`): no grasp;
 farther than `NEAR_LABEL_PX` from every label centre (on an object without labels, or off the objects);
 near a label and right with that label's angle; right with its opening; or wrong for another reason.
+Separately, `wrong_on_unlabelled_objects` counts the wrong top-1 grasps whose centre pixel lies on an object
+without labels (the dataset's "ungraspable" map; 0 for layouts that have no instance masks).
 """
 
 from __future__ import annotations
@@ -62,6 +64,12 @@ def classify_miss(pred: GraspRectangle | None, truths: Sequence[GraspRectangle])
     return "near_label_other"
 
 
+def on_map(mask: torch.Tensor, grasp: GraspRectangle) -> bool:
+    """Whether the (S, S) 0/1 map `mask` is set at the grasp centre's nearest pixel (False outside it)."""
+    u, v = (int(round(c)) for c in grasp.center_uv_px)
+    return 0 <= v < mask.shape[0] and 0 <= u < mask.shape[1] and bool(mask[v, u] > 0)
+
+
 def score_image(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -> tuple[bool, bool | None]:
     """(grasp correct, class correct or None when the truths carry no class) for one image."""
     known = [t for t in truths if t.category != UNKNOWN_CATEGORY]
@@ -79,6 +87,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
     class_flags: list[bool] = []
     per_image: dict[str, bool] = {}
     misses = dict.fromkeys(MISS_KINDS, 0)
+    on_unlabelled = 0
     skipped = 0
     side = dataset.out_px
     batches = range(0, len(dataset), batch_size)
@@ -98,6 +107,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
             grasp_flags.append(grasp_ok)
             if not grasp_ok:
                 misses[classify_miss(top, truths)] += 1
+                on_unlabelled += int(top is not None and on_map(batch["targets"]["ungraspable"][b], top))
             per_image[str(image_id)] = grasp_ok
             if class_ok is not None:
                 class_flags.append(class_ok)
@@ -107,6 +117,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
         "grasp_accuracy": float(np.mean(grasp_flags)) if grasp_flags else None,
         "class_accuracy": float(np.mean(class_flags)) if class_flags else None,
         "misses": misses,
+        "wrong_on_unlabelled_objects": on_unlabelled,
         "per_image": per_image,
     }
 

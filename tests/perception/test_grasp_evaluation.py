@@ -22,3 +22,15 @@ def test_a_miss_is_sorted_by_what_would_have_made_it_right():
     assert classify_miss(turned_and_narrow, [LABEL]) == "near_label_other"
     assert classify_miss(None, [LABEL]) == "no_grasp"
     assert {"no_grasp", "far_from_labels", "near_label_angle", "near_label_opening", "near_label_other"} == set(MISS_KINDS)
+
+
+def test_a_grasp_is_on_the_map_only_where_its_centre_pixel_is_set():
+    import torch
+
+    from perception.grasp_evaluation import on_map
+
+    mask = torch.zeros(10, 10)
+    mask[2:4, 6:9] = 1
+    assert on_map(mask, GraspRectangle((7.4, 2.6), 0.0, 4.0, 2.0))
+    assert not on_map(mask, GraspRectangle((5.4, 2.0), 0.0, 4.0, 2.0))
+    assert not on_map(mask, GraspRectangle((12.0, 2.0), 0.0, 4.0, 2.0))   # outside the map

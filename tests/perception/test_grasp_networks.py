@@ -358,6 +358,7 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     assert results[0]["split"] == "all" and results[0]["images"] >= 1
     wrong = round(results[0]["images"] * (1 - results[0]["grasp_accuracy"]))
     assert sum(results[0]["misses"].values()) == wrong
+    assert 0 <= results[0]["wrong_on_unlabelled_objects"] <= wrong
     printed = capsys.readouterr().out
     assert "grasp acc" in printed and "wrong top-1 grasps" in printed
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
