@@ -200,38 +200,28 @@ def crop_center_of(sample: GraspSample, mode: str) -> tuple[float, float]:
 
 def augment_sample(
     rgb: np.ndarray, depth_m: np.ndarray, rectangles: Sequence[GraspRectangle], center_uv: tuple[float, float],
-    crop_px: int, aug: Augmentation,
-) -> tuple[np.ndarray, np.ndarray, list[GraspRectangle], tuple[float, float], int]:
-    """Apply `aug` to the camera images and rectangles; returns (rgb, depth, rectangles, centre, crop side)."""
+    crop_px: int, aug: Augmentation, mask: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, list[GraspRectangle], tuple[float, float], int, np.ndarray | None]:
+    """Apply `aug` to the camera images and rectangles; returns (rgb, depth, rectangles, centre, crop side,
+    mask). A bool (H, W) `mask` moves as the depth does (nearest; outside the image: False); None stays None."""
     h, w = depth_m.shape
     rects = list(rectangles)
     center = np.asarray(center_uv, dtype=float)
+    mask_u8 = None if mask is None else np.asarray(mask, dtype=np.uint8)
     if aug.flip:
         rgb, depth_m = rgb[:, ::-1].copy(), depth_m[:, ::-1].copy()
+        mask_u8 = None if mask_u8 is None else mask_u8[:, ::-1].copy()
         rects = [flip_rectangle(r, w) for r in rects]
         center = np.array([w - 1 - center[0], center[1]])
     if aug.rotation_rad != 0.0:
         rgb = rotate_image(rgb, center, aug.rotation_rad, order=1)
         depth = np.where(np.isfinite(depth_m) & (depth_m > 0), depth_m, np.nan).astype(np.float32)
         depth_m = rotate_image(depth, center, aug.rotation_rad, order=0)
+        mask_u8 = None if mask_u8 is None else rotate_image(mask_u8, center, aug.rotation_rad, order=0)
         rects = [rotate_rectangle(r, center, aug.rotation_rad) for r in rects]
     crop = max(1, int(round(crop_px / aug.zoom)))
     rgb = jitter_colour(rgb, aug)
-    return rgb, depth_m, rects, (float(center[0]), float(center[1])), crop
-
-
-def augment_mask(mask: np.ndarray, center_uv: tuple[float, float], aug: Augmentation) -> np.ndarray:
-    """A bool (H, W) camera-image mask moved as `augment_sample` moves the depth (flip, then nearest
-    rotation about the flipped centre); outside the image: False. `center_uv` is the crop centre before
-    augmentation."""
-    m = np.asarray(mask, dtype=np.uint8)
-    center = np.asarray(center_uv, dtype=float)
-    if aug.flip:
-        m = m[:, ::-1].copy()
-        center = np.array([m.shape[1] - 1 - center[0], center[1]])
-    if aug.rotation_rad != 0.0:
-        m = rotate_image(m, center, aug.rotation_rad, order=0)
-    return m > 0
+    return rgb, depth_m, rects, (float(center[0]), float(center[1])), crop, None if mask_u8 is None else mask_u8 > 0
 
 
 # --- the dataset --------------------------------------------------------------------------------------
@@ -300,10 +290,8 @@ class GraspDataset(Dataset):
         rgb, depth, rects = sample.rgb, sample.depth_m, list(sample.rectangles)
         mask = sample.ungraspable_mask
         if self.train:
-            aug = self.augmentation_for(index)
-            if mask is not None:
-                mask = augment_mask(mask, center, aug)
-            rgb, depth, rects, center, crop_px = augment_sample(rgb, depth, rects, center, crop_px, aug)
+            rgb, depth, rects, center, crop_px, mask = augment_sample(rgb, depth, rects, center, crop_px,
+                                                                      self.augmentation_for(index), mask)
         net = prepare_network_input(rgb, depth, center_uv=center, crop_px=crop_px, out_px=self.out_px)
         crop_rects = [net.transform.rectangle_to_crop(r) for r in rects]
         maps = rectangles_to_maps(crop_rects, (self.out_px, self.out_px), overlap=self.label_overlap)
@@ -370,8 +358,7 @@ def make_data_loader(
 
 
 __all__ = [
-    "NETWORK_INPUT_PX", "NO_AUGMENTATION", "Augmentation", "AugmentationConfig", "GraspDataset", "augment_mask",
-    "augment_sample",
+    "NETWORK_INPUT_PX", "NO_AUGMENTATION", "Augmentation", "AugmentationConfig", "GraspDataset", "augment_sample",
     "channel_means", "collate_grasp_batch", "crop_center_of", "flip_rectangle", "jitter_colour", "make_data_loader",
     "rotate_image", "rotate_rectangle",
 ]
