@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from tqdm import tqdm
@@ -31,6 +32,26 @@ def dataset_parts(root: str | Path, *, split_seed: int = 0) -> tuple[LazySamples
 def read_part(samples: LazySamples, indices: list[int], *, what: str, progress: bool = True) -> list[GraspSample]:
     """The samples of `indices` read into memory, with a progress bar."""
     return [samples[i] for i in tqdm(indices, desc=f"reading {what}", unit="scene", disable=not progress, leave=False)]
+
+
+class SamplesOnDisk(Sequence):
+    """The samples of several (dataset, indices) parts, read from disk at each access, in order.
+
+    The same samples as `read_part` of each part, concatenated, but only the one being read is in memory (a
+    640 x 480 cell image with its depth and mask is about 2.5 MB), for training sets that do not fit in RAM.
+    Reading one cell scene takes about 30 ms on one core."""
+
+    def __init__(self, parts: Sequence[tuple[LazySamples, Sequence[int]]]) -> None:
+        self._refs = [(samples, int(i)) for samples, indices in parts for i in indices]
+
+    def __len__(self) -> int:
+        return len(self._refs)
+
+    def __getitem__(self, index: int) -> GraspSample:  # type: ignore[override]
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]  # type: ignore[return-value]
+        samples, i = self._refs[index]
+        return samples[i]
 
 
 def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:

@@ -38,7 +38,7 @@ from tqdm import tqdm
 from perception import fast_path
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
-from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets, read_part
+from perception.experiment_data import SamplesOnDisk, dataset_parts, extra_set_records, extra_training_sets, read_part
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
@@ -99,6 +99,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--device", type=fast_path.device_argument, default="cpu", metavar="{cpu,cuda,cuda:N,auto}",
                    help="where the network trains (default: cpu; auto: a CUDA GPU when there is one)")
     p.add_argument("--workers", type=int, default=1, help="data-loading processes (default: 1)")
+    p.add_argument("--samples-on-disk", action="store_true",
+                   help="read each training image from disk when a batch needs it instead of holding them all in "
+                        "memory (about 2.5 MB per 640 x 480 image); the same batches, so the same weights")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--init", type=Path, default=None, metavar="WEIGHTS",
@@ -319,10 +322,13 @@ def train(args: argparse.Namespace) -> dict:
         raise PerceptionError(f"{args.data}: only {len(parts['train'])} training images, fewer than one batch")
     progress = not args.quiet
     extra = extra_training_sets(Path(args.data), args.extra_train)
-    train_samples = read_part(lazy, parts["train"], what="training scenes", progress=progress)
-    for e in extra:
-        more = LazySamples(Path(e["data"]))
-        train_samples += read_part(more, list(range(len(more))), what=f"extra scenes of {e['data']}", progress=progress)
+    train_parts = [(lazy, parts["train"])] + [(more, range(len(more))) for more in
+                                              (LazySamples(Path(e["data"])) for e in extra)]
+    if args.samples_on_disk:
+        train_samples = SamplesOnDisk(train_parts)
+    else:
+        train_samples = [sample for samples, indices in train_parts for sample in
+                         read_part(samples, list(indices), what=f"training scenes of {samples.root}", progress=progress)]
     train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap,
                             covering_labels=args.angle_target == "nearest")
     val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]

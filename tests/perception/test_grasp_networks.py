@@ -390,6 +390,19 @@ def test_a_resumed_stage_can_add_extra_training_data_and_the_card_names_it(tiny_
     assert _train(tiny_dataset, tmp_path / "x", 2, extra=("--extra-train", str(tiny_dataset))) == 2
 
 
+def test_training_images_read_from_disk_give_the_same_weights_as_images_held_in_memory(tiny_dataset, tmp_path):
+    extra = tmp_path / "extra"
+    run(DatasetConfig(out=str(extra), scenes=2, seed=13, width_px=320, height_px=240), progress=False)
+    both = ("--extra-train", str(extra))
+    assert _train(tiny_dataset, tmp_path / "memory", 3, extra=both) == 0
+    assert _train(tiny_dataset, tmp_path / "disk", 3, extra=(*both, "--samples-on-disk")) == 0
+    assert _train(tiny_dataset, tmp_path / "no_extra", 3, extra=("--samples-on-disk",)) == 0
+    memory, disk, no_extra = (torch.load(tmp_path / d / "last.pt", weights_only=True)["state_dict"]
+                              for d in ("memory", "disk", "no_extra"))
+    assert all(torch.equal(memory[k], disk[k]) for k in memory)
+    assert not all(torch.equal(memory[k], no_extra[k]) for k in memory)  # the extra scenes are trained on
+
+
 def test_a_stopped_stage_is_reproduced_by_its_command():
     from perception.train import stage_command
 
