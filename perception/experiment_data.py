@@ -29,7 +29,7 @@ def dataset_parts(root: str | Path, *, split_seed: int = 0) -> tuple[LazySamples
     return samples, evaluation_split(samples.object_keys(), seed=split_seed)
 
 
-def read_part(samples: LazySamples, indices: list[int], *, what: str, progress: bool = True) -> list[GraspSample]:
+def read_part(samples: Sequence[GraspSample], indices: list[int], *, what: str, progress: bool = True) -> list[GraspSample]:
     """The samples of `indices` read into memory, with a progress bar."""
     return [samples[i] for i in tqdm(indices, desc=f"reading {what}", unit="scene", disable=not progress, leave=False)]
 
@@ -47,9 +47,11 @@ class SamplesOnDisk(Sequence):
     def __len__(self) -> int:
         return len(self._refs)
 
-    def __getitem__(self, index: int) -> GraspSample:  # type: ignore[override]
-        if isinstance(index, slice):
-            return [self[i] for i in range(*index.indices(len(self)))]  # type: ignore[return-value]
+    def __getitem__(self, index: int | slice) -> GraspSample | SamplesOnDisk:  # type: ignore[override]
+        if isinstance(index, slice):  # still on disk
+            part = SamplesOnDisk([])
+            part._refs = self._refs[index]
+            return part
         samples, i = self._refs[index]
         return samples[i]
 
@@ -71,6 +73,24 @@ def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
             raise DatasetError(root, f"was made with --data's dataset seed ({seed}), so it repeats --data's scenes "
                                "(held-out ones included)", hint="make it with another --seed")
         out.append({"data": str(root), "scenes": len(dirs), "dataset_seed": seed, "dirs": dirs})
+    return out
+
+
+def validation_sets(data: Path, val_data: list[Path], extra: list[dict]) -> list[dict]:
+    """The --val-data datasets (as `extra_training_sets` gives them), refused where they could hold training
+    scenes: --data itself, an --extra-train set, or a set made with the dataset seed of either."""
+    for root in val_data:
+        if root.resolve() == data.resolve():
+            raise DatasetError(root, "is --data itself; --val-data takes other datasets (the default is --data's "
+                               "own validation part)")
+    out = extra_training_sets(data, val_data)
+    for v in out:
+        for e in extra:
+            if Path(v["data"]).resolve() == Path(e["data"]).resolve():
+                raise DatasetError(v["data"], "is also --extra-train data; validation must be held out")
+            if v["dataset_seed"] is not None and v["dataset_seed"] == e["dataset_seed"]:
+                raise DatasetError(v["data"], f"was made with the dataset seed of --extra-train {e['data']} "
+                                   f"({e['dataset_seed']}), so it repeats training scenes", hint="make it with another --seed")
     return out
 
 

@@ -38,7 +38,8 @@ from tqdm import tqdm
 from perception import fast_path
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
-from perception.experiment_data import SamplesOnDisk, dataset_parts, extra_set_records, extra_training_sets, read_part
+from perception.experiment_data import (SamplesOnDisk, dataset_parts, extra_set_records, extra_training_sets, read_part,
+                                         validation_sets)
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
@@ -71,6 +72,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and augmentation")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/val/test split (default: 0)")
     p.add_argument("--val-every", type=int, default=250, help="validate and checkpoint every N steps (default: 250)")
+    p.add_argument("--val-data", type=Path, nargs="+", default=[], metavar="DIR",
+                   help="validate on every scene of these cell datasets instead of --data's validation part (a "
+                        "larger set chooses the best checkpoint with less noise); made with other dataset seeds "
+                        "than --data and every --extra-train set, so that none of it is training data")
     p.add_argument("--val-images", type=int, default=None, help="score at most N validation images (default: all)")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
@@ -322,6 +327,7 @@ def train(args: argparse.Namespace) -> dict:
         raise PerceptionError(f"{args.data}: only {len(parts['train'])} training images, fewer than one batch")
     progress = not args.quiet
     extra = extra_training_sets(Path(args.data), args.extra_train)
+    val_sets = validation_sets(Path(args.data), args.val_data, extra)  # checked before any image is read
     train_parts = [(lazy, parts["train"])] + [(more, range(len(more))) for more in
                                               (LazySamples(Path(e["data"])) for e in extra)]
     if args.samples_on_disk:
@@ -331,10 +337,16 @@ def train(args: argparse.Namespace) -> dict:
                          read_part(samples, list(indices), what=f"training scenes of {samples.root}", progress=progress)]
     train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap,
                             covering_labels=args.angle_target == "nearest")
-    val_indices = parts["val"][: args.val_images] if args.val_images else parts["val"]
-    if not val_indices:
-        raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
-    val_ds = GraspDataset(read_part(lazy, val_indices, what="validation scenes", progress=progress), train=False)
+    if args.val_data:
+        val_parts = [(more, range(len(more))) for more in (LazySamples(Path(v["data"])) for v in val_sets)]
+    else:
+        val_parts = [(lazy, parts["val"])]
+        if not parts["val"]:
+            raise PerceptionError(f"{args.data}: the validation part is empty (too few scenes)")
+    val_samples = SamplesOnDisk(val_parts)[: args.val_images]
+    if not args.samples_on_disk:
+        val_samples = read_part(val_samples, list(range(len(val_samples))), what="validation scenes", progress=progress)
+    val_ds = GraspDataset(val_samples, train=False)
 
     torch.manual_seed(args.seed)
     config = ModelConfig(name=args.model)
@@ -449,6 +461,7 @@ def train(args: argparse.Namespace) -> dict:
         "model": args.model, "command": command, "stages": state["stages"], "parameters": count_parameters(model),
         "data": str(args.data), "dataset_scenes": len(lazy), "dataset_seed": dataset_seed(Path(args.data)),
         "split_seed": args.split_seed, "split_sizes": {k: len(v) for k, v in parts.items()},
+        "val_data": [str(v) for v in args.val_data], "validation_images": len(val_ds),
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],

@@ -403,6 +403,22 @@ def test_training_images_read_from_disk_give_the_same_weights_as_images_held_in_
     assert not all(torch.equal(memory[k], no_extra[k]) for k in memory)  # the extra scenes are trained on
 
 
+def test_val_data_validates_on_other_held_out_datasets_and_refuses_training_data(tiny_dataset, tmp_path):
+    held_out, extra = tmp_path / "held_out", tmp_path / "extra"
+    run(DatasetConfig(out=str(held_out), scenes=3, seed=14, width_px=320, height_px=240), progress=False)
+    run(DatasetConfig(out=str(extra), scenes=2, seed=15, width_px=320, height_px=240), progress=False)
+    assert _train(tiny_dataset, tmp_path / "v", 2, extra=("--val-data", str(held_out), "--samples-on-disk")) == 0
+    metrics = json.loads((tmp_path / "v" / "metrics.json").read_text())
+    assert metrics["val_data"] == [str(held_out)] and metrics["validation_images"] == 3
+    assert metrics["best"]["images"] <= 3
+    # --data itself, an --extra-train set, or a set of --extra-train's seed: a clear error, no traceback.
+    assert _train(tiny_dataset, tmp_path / "d", 2, extra=("--val-data", str(tiny_dataset))) == 2
+    assert _train(tiny_dataset, tmp_path / "e", 2, extra=("--extra-train", str(extra), "--val-data", str(extra))) == 2
+    same_seed = tmp_path / "same_seed"
+    run(DatasetConfig(out=str(same_seed), scenes=1, seed=15, width_px=320, height_px=240), progress=False)
+    assert _train(tiny_dataset, tmp_path / "s", 2, extra=("--extra-train", str(extra), "--val-data", str(same_seed))) == 2
+
+
 def test_a_stopped_stage_is_reproduced_by_its_command():
     from perception.train import stage_command
 
