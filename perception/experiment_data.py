@@ -42,29 +42,27 @@ class SamplesOnDisk(Sequence):
     Reading one cell scene takes about 30 ms on one core."""
 
     def __init__(self, parts: Sequence[tuple[LazySamples, Sequence[int]]]) -> None:
-        self._refs = [(samples, int(i)) for samples, indices in parts for i in indices]
+        self._refs = [(samples, int(i)) for samples, indices in parts for i in indices]  # (dataset, index) pairs
 
     def __len__(self) -> int:
         return len(self._refs)
 
     def __getitem__(self, index: int | slice) -> GraspSample | SamplesOnDisk:  # type: ignore[override]
-        if isinstance(index, slice):  # still on disk
-            part = SamplesOnDisk([])
-            part._refs = self._refs[index]
-            return part
+        if isinstance(index, slice):  # a part of them, still on disk
+            return SamplesOnDisk([(samples, [i]) for samples, i in self._refs[index]])
         samples, i = self._refs[index]
         return samples[i]
 
 
-def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
-    """The extra training datasets: each one's root, scene directories, scene count and dataset seed.
+def extra_training_sets(data: Path, extra: list[Path], *, option: str = "--extra-train") -> list[dict]:
+    """The extra datasets that `option` names: each one's root, scene directories, scene count and dataset seed.
 
     A dataset made with --data's own seed would repeat its scenes, held-out ones included: refused."""
     out = []
     own_seed = dataset_seed(data)
     for root in extra:
         if root.resolve() == data.resolve():
-            raise DatasetError(root, "is --data itself; --extra-train takes other datasets")
+            raise DatasetError(root, f"is --data itself; {option} takes other datasets")
         dirs = scene_dirs(root)
         if not dirs:
             raise DatasetError(root, "no scene directory (scene_XXXXX/) found", hint="make one with python -m perception.make_dataset")
@@ -79,11 +77,7 @@ def extra_training_sets(data: Path, extra: list[Path]) -> list[dict]:
 def validation_sets(data: Path, val_data: list[Path], extra: list[dict]) -> list[dict]:
     """The --val-data datasets (as `extra_training_sets` gives them), refused where they could hold training
     scenes: --data itself, an --extra-train set, or a set made with the dataset seed of either."""
-    for root in val_data:
-        if root.resolve() == data.resolve():
-            raise DatasetError(root, "is --data itself; --val-data takes other datasets (the default is --data's "
-                               "own validation part)")
-    out = extra_training_sets(data, val_data)
+    out = extra_training_sets(data, val_data, option="--val-data")
     for v in out:
         for e in extra:
             if Path(v["data"]).resolve() == Path(e["data"]).resolve():
