@@ -6,8 +6,12 @@
 For each weights file: median and p90 ms of one forward pass in fp32 and on the fast path (bf16 autocast
 + channels_last), and, on --images test images (the image-wise test part of --data), how far the top
 grasp decoded on the fast path lies from the fp32 one (centre px, angle deg, same class). Without
---data, random inputs are timed and the agreement check is skipped. Timings depend on the machine and
-its load: run it on an idle machine.
+--data, random inputs are timed and the agreement check is skipped.
+
+To tell the CPU's limit from the network's: the GFLOP of one pass (`perception.model_flops`), the rate
+each precision reaches, and the rate of a large matmul in fp32 and bf16 on this CPU (what its
+cores can do at best), with the pass time that rate would give. Timings depend on the machine and its
+load: run it on an idle machine.
 """
 
 from __future__ import annotations
@@ -29,12 +33,29 @@ from perception.experiment_data import dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset
 from perception.grasp_decoding import decode_grasps, postprocess
 from perception.grasp_network import GraspNetwork
+from perception.model_flops import convolution_flops
 from perception.rectangle_metric import angle_difference_rad
 from perception.weights_io import load_weights
 
 #: Agreement the issue asks for between the fast path and fp32 on the top grasp.
 MAX_CENTRE_PX = 2.0
 MAX_ANGLE_DEG = 5.0
+
+#: Side of the square matmul that measures the CPU's arithmetic rate.
+MATMUL_SIZE = 2048
+
+
+def matmul_gflops(dtype: torch.dtype, size: int = MATMUL_SIZE, repeats: int = 5) -> float:
+    """GFLOP/s of a (size x size) @ (size x size) matmul in `dtype` on this CPU (median of `repeats`)."""
+    g = torch.Generator().manual_seed(0)
+    a, b = (torch.rand(size, size, generator=g).to(dtype) for _ in range(2))
+    torch.matmul(a, b)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        torch.matmul(a, b)
+        times.append(time.perf_counter() - t0)
+    return 2 * size ** 3 / float(np.median(times)) / 1e9
 
 
 def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int) -> dict:
@@ -112,15 +133,22 @@ def main(argv: list[str] | None = None) -> int:
     native = fast_path.bf16_supported()
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 in hardware: {native}"
           + ("" if native else " (the fast path below emulates bf16; precision 'auto' picks fp32 on this CPU)"))
+    matmul = {"fp32": matmul_gflops(torch.float32, MATMUL_SIZE), "bf16": matmul_gflops(torch.bfloat16, MATMUL_SIZE)}
+    print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {matmul['fp32']:.0f} GFLOP/s, bf16 {matmul['bf16']:.0f} "
+          f"GFLOP/s")
     results = []
     for path, model, config in models:
-        entry = {"weights": str(path), "model": config.name}
+        gflop = sum(convolution_flops(model, tuple(inputs[0].shape)).values()) / 1e9
+        entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul}
         nets = {}
         for precision in ("fp32", "fast"):
             nets[precision] = GraspNetwork(copy.deepcopy(model), config, precision=precision)
             entry[precision] = time_forward(nets[precision], inputs, args.repeats)
-        line = (f"{path.name} ({config.name}): fp32 {entry['fp32']['ms_median']:.1f} ms, fast path "
-                f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f})")
+            entry[precision]["gflops"] = gflop / entry[precision]["ms_median"] * 1e3
+        line = (f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass): fp32 {entry['fp32']['ms_median']:.1f} ms "
+                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fast path {entry['fast']['ms_median']:.1f} ms median "
+                f"(p90 {entry['fast']['ms_p90']:.1f}; {entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate "
+                f"{gflop / matmul['bf16'] * 1e3:.1f} ms)")
         if args.data is not None:
             entry["agreement"] = agreement(top_grasps(nets["fast"], inputs), top_grasps(nets["fp32"], inputs))
             a = entry["agreement"]
