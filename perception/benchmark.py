@@ -9,9 +9,9 @@ grasp decoded on the fast path lies from the fp32 one (centre px, angle deg, sam
 --data, random inputs are timed and the agreement check is skipped.
 
 To tell the CPU's limit from the network's: the GFLOP of one pass (`perception.model_flops`), the rate
-each precision reaches, and the rate of a large matmul in fp32 and bf16 on this CPU (what its
-cores can do at best), with the pass time that rate would give. Timings depend on the machine and its
-load: run it on an idle machine.
+each precision reaches, and the rate of a large matmul in fp32 and bf16 on this CPU (a reference for
+what its cores sustain; tuned convolutions may come near it, rarely far above), with the pass time that
+rate would give. Timings depend on the machine and its load: run it on an idle machine.
 """
 
 from __future__ import annotations
