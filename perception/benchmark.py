@@ -45,7 +45,7 @@ MAX_ANGLE_DEG = 5.0
 MATMUL_SIZE = 2048
 
 
-def matmul_gflops(dtype: torch.dtype, size: int = MATMUL_SIZE, repeats: int = 5) -> float:
+def matmul_gflops(dtype: torch.dtype, size: int, repeats: int = 5) -> float:
     """GFLOP/s of a (size x size) @ (size x size) matmul in `dtype` on this CPU (median of `repeats`)."""
     g = torch.Generator().manual_seed(0)
     a, b = (torch.rand(size, size, generator=g).to(dtype) for _ in range(2))
