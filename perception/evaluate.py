@@ -13,6 +13,10 @@ batch-1 forward pass at 224x224 (with --views N, the N passes of one image's vie
 
 --views N averages the maps over N turned and mirrored copies of each image (`perception.test_time_views`):
 test-time augmentation, N forward passes per image. The default, 1, is the paper's single pass.
+
+--ranking chooses the top-1 grasp among the quality peaks (`perception.grasp_decoding`): "quality" is the
+paper's (the highest quality), "angle_confidence" weighs each peak's quality by how firmly the angle head
+commits to one angle there.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from perception import fast_path
 from perception.exceptions import PerceptionError
 from perception.experiment_data import SPLIT_PARTS, dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset
+from perception.grasp_decoding import DEFAULT_RANKING, RANKINGS
 from perception.grasp_evaluation import NEAR_LABEL_PX, evaluate_network, time_inference
 from perception.grasp_network import GraspNetwork
 from perception.models import count_parameters
@@ -46,6 +51,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
     p.add_argument("--views", type=int, choices=(1, 2, 4, 8), default=1,
                    help="test-time views averaged per image (default: 1, a single pass; see perception.test_time_views)")
+    p.add_argument("--ranking", choices=RANKINGS, default=DEFAULT_RANKING,
+                   help=f"how the top-1 grasp is chosen among the quality peaks (default: {DEFAULT_RANKING})")
     p.add_argument("--max-images", type=int, default=None, help="score at most N images of the split")
     p.add_argument("--timing-images", type=int, default=30, help="images timed for ms_median (default: 30)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
@@ -69,10 +76,10 @@ def split_images(args: argparse.Namespace):
 
 def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace) -> dict:
     net = GraspNetwork.load(path, precision=args.precision, views=args.views)
-    scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}")
+    scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}", ranking=args.ranking)
     timing = time_inference(net, dataset, images=args.timing_images)
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
-             "split": args.split, "views": args.views, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
+             "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
              "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"], **timing}
     if hasattr(net.model, "exchange_report"):
@@ -82,9 +89,9 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
 
 
 def table(entries: list[dict]) -> str:
-    rows = [("weights", "model", "split", "views", "images", "grasp acc", "class acc", "ms median", "precision")]
+    rows = [("weights", "model", "split", "views", "ranking", "images", "grasp acc", "class acc", "ms median", "precision")]
     for e in entries:
-        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), str(e["images"]),
+        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), e.get("ranking", "quality"), str(e["images"]),
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
                      f"{e['ms_median']:.1f}", e["precision"]))

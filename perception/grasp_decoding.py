@@ -3,6 +3,13 @@
 Post-processing as in the reference implementations (REFERENCE.md section 2): Gaussian smoothing with
 sigma 2 px on the quality and angle maps and 1 px on the width map, then local maxima of the quality
 above a threshold, at least `min_distance_px` apart. All pixels here are of the network input (crop).
+
+Ranking of the peaks (`RANKINGS`): "quality", the paper's, orders them by the quality map alone;
+"angle_confidence" orders the best `CANDIDATE_PEAKS` of them by quality times the angle confidence to the power
+`ANGLE_CONFIDENCE_EXPONENT`. The angle confidence is the length of the smoothed (cos 2θ, sin 2θ) vector, 1
+where the angle head commits to one angle and near 0 where it averages contradicting ones, so that the angle
+read there is close to arbitrary. A grasp is only right with a right angle, so a peak whose angle is a guess
+ranks lower.
 """
 
 from __future__ import annotations
@@ -21,6 +28,12 @@ WIDTH_SIGMA_PX = 1.0
 #: Defaults of `decode_grasps` for cluttered belt scenes at 224 px (objects are 20-60 px there).
 MIN_DISTANCE_PX = 10
 QUALITY_THRESHOLD = 0.2
+#: Peak rankings of `decode_grasps` (see the module docstring) and the default one.
+RANKINGS = ("quality", "angle_confidence")
+DEFAULT_RANKING = "quality"
+ANGLE_CONFIDENCE_EXPONENT = 0.2
+#: Peaks found, best quality first, before the "angle_confidence" ranking reorders them.
+CANDIDATE_PEAKS = 10
 #: Jaw size of a decoded rectangle as a fraction of its opening (the reference convention).
 JAW_FRACTION_OF_WIDTH = 0.5
 
@@ -29,13 +42,15 @@ JAW_FRACTION_OF_WIDTH = 0.5
 class PredictedMaps:
     """Post-processed maps of one image, each (S, S) in network-input pixels.
 
-    quality in [0, 1]; angle_rad in [-pi/2, pi/2]; width_px opening in pixels; class_id the most likely
-    class (0 background); object_class_id the most likely of the 13 object classes (1..13);
-    class_probability the softmax probability of class_id.
+    quality in [0, 1]; angle_rad in [-pi/2, pi/2]; angle_confidence in [0, ~1], the length of the smoothed
+    (cos 2θ, sin 2θ) vector; width_px opening in pixels; class_id the most likely class (0 background);
+    object_class_id the most likely of the 13 object classes (1..13); class_probability the softmax
+    probability of class_id.
     """
 
     quality: np.ndarray
     angle_rad: np.ndarray
+    angle_confidence: np.ndarray
     width_px: np.ndarray
     class_id: np.ndarray
     object_class_id: np.ndarray
@@ -66,6 +81,7 @@ def postprocess(outputs: dict[str, np.ndarray], *, index: int | None = None) -> 
     class_id = prob.argmax(axis=0)
     object_class = prob[1:].argmax(axis=0) + 1
     return PredictedMaps(quality=quality.astype(np.float32), angle_rad=(0.5 * np.arctan2(sin2, cos2)).astype(np.float32),
+                         angle_confidence=np.hypot(cos2, sin2).astype(np.float32),
                          width_px=width.astype(np.float32), class_id=class_id.astype(np.int64),
                          object_class_id=object_class.astype(np.int64),
                          class_probability=np.take_along_axis(prob, class_id[None], 0)[0].astype(np.float32))
@@ -107,9 +123,24 @@ def grasp_at(maps: PredictedMaps, v: int, u: int, *, jaw_fraction: float = JAW_F
                           category=category)
 
 
+def rank_peaks(maps: PredictedMaps, peaks: np.ndarray, ranking: str) -> np.ndarray:
+    """`peaks` ((N, 2) (v, u), best quality first) in the order of `ranking` (one of `RANKINGS`)."""
+    if ranking not in RANKINGS:
+        raise ValueError(f"ranking must be one of {RANKINGS}, got {ranking!r}")
+    if ranking == "quality" or len(peaks) < 2:
+        return peaks
+    v, u = peaks[:, 0], peaks[:, 1]
+    confidence = np.maximum(maps.angle_confidence[v, u], 1e-6)
+    score = maps.quality[v, u] * confidence ** ANGLE_CONFIDENCE_EXPONENT
+    return peaks[np.argsort(-score, kind="stable")]
+
+
 def decode_grasps(maps: PredictedMaps, *, max_grasps: int = 5, min_distance_px: int = MIN_DISTANCE_PX,
-                  threshold: float = QUALITY_THRESHOLD, mask: np.ndarray | None = None) -> list[GraspRectangle]:
-    """Up to `max_grasps` grasp rectangles (network-input pixels), best quality first."""
-    peaks = find_peaks(maps.quality, min_distance_px=min_distance_px, threshold=threshold, max_peaks=max_grasps,
+                  threshold: float = QUALITY_THRESHOLD, mask: np.ndarray | None = None,
+                  ranking: str = DEFAULT_RANKING) -> list[GraspRectangle]:
+    """Up to `max_grasps` grasp rectangles (network-input pixels), best first by `ranking` (see the module
+    docstring; each rectangle's quality is the quality map's value at its centre either way)."""
+    candidates = max(max_grasps, CANDIDATE_PEAKS) if ranking == "angle_confidence" else max_grasps
+    peaks = find_peaks(maps.quality, min_distance_px=min_distance_px, threshold=threshold, max_peaks=candidates,
                        mask=mask)
-    return [grasp_at(maps, int(v), int(u)) for v, u in peaks]
+    return [grasp_at(maps, int(v), int(u)) for v, u in rank_peaks(maps, peaks, ranking)[:max_grasps]]

@@ -25,7 +25,7 @@ import torch
 from tqdm import tqdm
 
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
-from perception.grasp_decoding import decode_grasps, postprocess
+from perception.grasp_decoding import DEFAULT_RANKING, decode_grasps, postprocess
 from perception.grasp_network import GraspNetwork
 from perception.grasp_rectangle import UNKNOWN_CATEGORY, GraspRectangle
 from perception.rectangle_metric import is_correct
@@ -81,8 +81,9 @@ def score_image(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -
 
 
 def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: int = 8, progress: bool = True,
-                     desc: str = "evaluate") -> dict:
-    """Accuracy of `net` on `dataset` (built with train=False): see the module docstring for the rules."""
+                     desc: str = "evaluate", ranking: str = DEFAULT_RANKING) -> dict:
+    """Accuracy of `net` on `dataset` (built with train=False): see the module docstring for the rules; the
+    top-1 grasp is the first of `decode_grasps` with `ranking`."""
     grasp_flags: list[bool] = []
     class_flags: list[bool] = []
     per_image: dict[str, bool] = {}
@@ -101,7 +102,7 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
                 skipped += 1
                 continue
             maps = postprocess(raw, index=b)
-            best = decode_grasps(maps, max_grasps=1)
+            best = decode_grasps(maps, max_grasps=1, ranking=ranking)
             top = best[0] if best else None
             grasp_ok, class_ok = score_image(top, truths)
             grasp_flags.append(grasp_ok)

@@ -20,7 +20,8 @@ import torch
 
 from perception import fast_path
 from perception.camera_geometry import CameraIntrinsics
-from perception.grasp_decoding import MIN_DISTANCE_PX, QUALITY_THRESHOLD, PredictedMaps, decode_grasps, postprocess
+from perception.grasp_decoding import (DEFAULT_RANKING, MIN_DISTANCE_PX, QUALITY_THRESHOLD, PredictedMaps, decode_grasps,
+                                       postprocess)
 from perception.grasp_rectangle import GraspRectangle
 from perception.image_crop import CropTransform
 from perception.models import ModelConfig
@@ -60,14 +61,15 @@ class Prediction:
 
     def grasps(self, *, intrinsics: CameraIntrinsics | None = None, max_grasps: int = 5,
                min_distance_px: int = MIN_DISTANCE_PX, threshold: float = QUALITY_THRESHOLD,
-               mask: np.ndarray | None = None) -> list[ImageGrasp]:
-        """Decoded grasps, best first, in camera pixels; width_m from the depth and fx when `intrinsics` is given.
+               mask: np.ndarray | None = None, ranking: str = DEFAULT_RANKING) -> list[ImageGrasp]:
+        """Decoded grasps, best first by `ranking` (`perception.grasp_decoding.RANKINGS`), in camera pixels;
+        width_m from the depth and fx when `intrinsics` is given.
 
         `mask` (bool, network-input pixels) limits where grasp centres may be.
         """
         out = []
         for rect in decode_grasps(self.maps, max_grasps=max_grasps, min_distance_px=min_distance_px,
-                                  threshold=threshold, mask=mask):
+                                  threshold=threshold, mask=mask, ranking=ranking):
             cam = self.transform.rectangle_to_original(rect)
             z = median_depth_m(self.depth_m, *cam.center_uv_px)
             width_m = cam.width_px * z / intrinsics.fx_px if (intrinsics is not None and z is not None) else None

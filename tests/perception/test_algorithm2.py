@@ -13,7 +13,7 @@ from perception.image_crop import CropTransform
 def _maps(side=100):
     q = np.zeros((side, side), np.float32)
     q[20, 20], q[20, 40], q[22, 60], q[80, 80] = 0.9, 0.5, 0.7, 0.95
-    return PredictedMaps(quality=q, angle_rad=np.full_like(q, 0.3), width_px=np.full_like(q, 12.0),
+    return PredictedMaps(quality=q, angle_rad=np.full_like(q, 0.3), angle_confidence=np.ones_like(q), width_px=np.full_like(q, 12.0),
                          class_id=np.full(q.shape, 4), object_class_id=np.full(q.shape, 4),
                          class_probability=np.ones_like(q))
 

@@ -212,12 +212,32 @@ def test_peaks_and_decoded_grasp_read_the_maps():
     assert peaks.tolist() == [[20, 30], [50, 10]]
     assert find_peaks(q, mask=np.zeros_like(q, bool)).shape == (0, 2)
     theta = 0.4
-    maps = PredictedMaps(quality=q, angle_rad=np.full_like(q, theta), width_px=np.full_like(q, 40.0),
+    maps = PredictedMaps(quality=q, angle_rad=np.full_like(q, theta), angle_confidence=np.ones_like(q), width_px=np.full_like(q, 40.0),
                          class_id=np.full(q.shape, 5), object_class_id=np.full(q.shape, 5),
                          class_probability=np.ones_like(q))
     best = decode_grasps(maps, max_grasps=1)[0]
     assert best.center_uv_px == (30.0, 20.0) and best.theta_rad == pytest.approx(theta)
     assert best.width_px == pytest.approx(40.0) and best.category == 5 and best.quality == pytest.approx(0.9)
+
+
+def test_angle_confidence_ranking_demotes_a_peak_whose_angle_is_a_guess():
+    q = np.zeros((64, 64), np.float32)
+    q[20, 20], q[40, 40] = 0.9, 0.8
+    confidence = np.ones_like(q)
+    confidence[20, 20] = 0.01  # the best quality peak: the angle head averages contradicting angles there
+    maps = PredictedMaps(quality=q, angle_rad=np.zeros_like(q), angle_confidence=confidence,
+                         width_px=np.full_like(q, 20.0), class_id=np.ones(q.shape, int),
+                         object_class_id=np.ones(q.shape, int), class_probability=np.ones_like(q))
+    by_quality = decode_grasps(maps, max_grasps=2, ranking="quality")
+    by_confidence = decode_grasps(maps, max_grasps=2, ranking="angle_confidence")
+    assert [g.center_uv_px for g in by_quality] == [(20.0, 20.0), (40.0, 40.0)]
+    assert [g.center_uv_px for g in by_confidence] == [(40.0, 40.0), (20.0, 20.0)]
+    # 0.9 * 0.01 ** 0.2 = 0.36 < 0.8; each rectangle keeps the quality map's value.
+    assert by_confidence[1].quality == pytest.approx(0.9)
+    # One candidate only: the ranking still searches the best CANDIDATE_PEAKS peaks.
+    assert decode_grasps(maps, max_grasps=1, ranking="angle_confidence")[0].center_uv_px == (40.0, 40.0)
+    with pytest.raises(ValueError, match="ranking"):
+        decode_grasps(maps, ranking="best")
 
 
 def test_postprocess_recovers_angle_and_width_from_raw_maps():
@@ -233,6 +253,7 @@ def test_postprocess_recovers_angle_and_width_from_raw_maps():
     assert abs(g.u_px - 31.5) <= 1 and abs(g.v_px - 31.5) <= 1
     assert g.theta_rad == pytest.approx(-0.7, abs=1e-5) and g.width_px == pytest.approx(60.0, rel=1e-4)
     assert g.category == 7
+    assert float(maps.angle_confidence[31, 31]) == pytest.approx(1.0, abs=1e-5)
 
 
 def test_median_depth_ignores_missing_pixels():
@@ -356,6 +377,7 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     for key in ("weights", "split", "images", "grasp_accuracy", "class_accuracy", "ms_median"):
         assert key in results[0]
     assert results[0]["split"] == "all" and results[0]["images"] >= 1
+    assert results[0]["ranking"] == "quality"
     wrong = round(results[0]["images"] * (1 - results[0]["grasp_accuracy"]))
     assert sum(results[0]["misses"].values()) == wrong
     assert 0 <= results[0]["wrong_on_unlabelled_objects"] <= wrong
@@ -510,3 +532,14 @@ def test_evaluate_with_test_time_views_records_them(tiny_dataset, tmp_path, caps
     with pytest.raises(SystemExit):
         evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--views", "3"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_evaluate_with_the_angle_confidence_ranking_records_it(tiny_dataset, tmp_path):
+    torch.manual_seed(0)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    out = tmp_path / "eval.json"
+    assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--ranking",
+                          "angle_confidence", "--max-images", "2", "--json", str(out), "--timing-images", "1",
+                          "--quiet"]) == 0
+    assert json.loads(out.read_text())["results"][0]["ranking"] == "angle_confidence"
