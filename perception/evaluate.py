@@ -15,8 +15,8 @@ batch-1 forward pass at 224x224 (with --views N, the N passes of one image's vie
 test-time augmentation, N forward passes per image. The default, 1, is the paper's single pass.
 
 --ranking chooses the top-1 grasp among the quality peaks (`perception.grasp_decoding`): "quality" is the
-paper's (the highest quality), "angle_confidence" weighs each peak's quality by how firmly the angle head
-commits to one angle there.
+paper's (the highest quality); "angle_confidence", the default, weighs each peak's quality by how firmly the
+angle head commits to one angle there.
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ Protocol: the dataset is split once by `perception.splits.evaluation_split` (see
 held-out objects for the object-wise test, held-out images for the image-wise test, a validation part
 for model selection and the training part; no image is in two parts. Adam (lr 1e-3), batch 8, the loss
 of Eq. 9 (`perception.losses`), training augmentation on the training part only. Every --val-every
-steps the model is scored on the validation part with the rectangle metric (no augmentation); the best
+steps the model is scored on the validation part with the rectangle metric (no augmentation; the top-1 grasp
+is the highest quality peak, the paper's ranking, as every stage of the shipped weights was chosen); the best
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
 OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.md (its fields as JSON in NAME.json).
@@ -402,7 +403,7 @@ def train(args: argparse.Namespace) -> dict:
 
     def validate() -> dict:
         net = GraspNetwork(model, config, precision=precision, device=device)
-        result = evaluate_network(net, val_ds, progress=progress, desc="validate")
+        result = evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
         set_training_mode(model, args.train_only)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
                   "class_accuracy": result["class_accuracy"]}

@@ -377,7 +377,7 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     for key in ("weights", "split", "images", "grasp_accuracy", "class_accuracy", "ms_median"):
         assert key in results[0]
     assert results[0]["split"] == "all" and results[0]["images"] >= 1
-    assert results[0]["ranking"] == "quality"
+    assert results[0]["ranking"] == "angle_confidence"  # the default
     wrong = round(results[0]["images"] * (1 - results[0]["grasp_accuracy"]))
     assert sum(results[0]["misses"].values()) == wrong
     assert 0 <= results[0]["wrong_on_unlabelled_objects"] <= wrong
@@ -534,12 +534,12 @@ def test_evaluate_with_test_time_views_records_them(tiny_dataset, tmp_path, caps
     assert "invalid choice" in capsys.readouterr().err
 
 
-def test_evaluate_with_the_angle_confidence_ranking_records_it(tiny_dataset, tmp_path):
+def test_evaluate_with_the_paper_quality_ranking_records_it(tiny_dataset, tmp_path):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
     save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
     out = tmp_path / "eval.json"
     assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--ranking",
-                          "angle_confidence", "--max-images", "2", "--json", str(out), "--timing-images", "1",
+                          "quality", "--max-images", "2", "--json", str(out), "--timing-images", "1",
                           "--quiet"]) == 0
-    assert json.loads(out.read_text())["results"][0]["ranking"] == "angle_confidence"
+    assert json.loads(out.read_text())["results"][0]["ranking"] == "quality"
