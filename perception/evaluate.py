@@ -79,7 +79,8 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
     scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}", ranking=args.ranking)
     timing = time_inference(net, dataset, images=args.timing_images)
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
-             "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"], "images_without_truth": scores["images_without_truth"],
+             "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"],
+             "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
              "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"], **timing}
     if hasattr(net.model, "exchange_report"):
@@ -91,7 +92,7 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
 def table(entries: list[dict]) -> str:
     rows = [("weights", "model", "split", "views", "ranking", "images", "grasp acc", "class acc", "ms median", "precision")]
     for e in entries:
-        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), e.get("ranking", "quality"), str(e["images"]),
+        rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), e["ranking"], str(e["images"]),
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
                      f"{e['ms_median']:.1f}", e["precision"]))

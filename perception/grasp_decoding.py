@@ -9,8 +9,8 @@ Ranking of the peaks (`RANKINGS`): "quality", the paper's, orders them by the qu
 `ANGLE_CONFIDENCE_EXPONENT`. The angle confidence is the length of the smoothed (cos 2θ, sin 2θ) vector, 1
 where the angle head commits to one angle and near 0 where it averages contradicting ones, so that the angle
 read there is close to arbitrary. A grasp is only right with a right angle, so a peak whose angle is a guess
-ranks lower. "angle_confidence" is the default: with the shipped CE-GR-NET it chose a right top-1 grasp on 872
-of 983 fresh images against 855 by quality alone (README, "Grasp networks").
+ranks lower. "angle_confidence" is the default, chosen by a rule on fresh scenes written before they were made
+(README, "Grasp networks").
 """
 
 from __future__ import annotations
