@@ -128,7 +128,7 @@ def rank_peaks(maps: PredictedMaps, peaks: np.ndarray, ranking: str) -> np.ndarr
     """`peaks` ((N, 2) (v, u), best quality first) in the order of `ranking` (one of `RANKINGS`)."""
     if ranking not in RANKINGS:
         raise ValueError(f"ranking must be one of {RANKINGS}, got {ranking!r}")
-    if ranking == "quality" or len(peaks) < 2:
+    if ranking == "quality":
         return peaks
     v, u = peaks[:, 0], peaks[:, 1]
     confidence = np.maximum(maps.angle_confidence[v, u], 1e-6)
