@@ -7,8 +7,8 @@
 #
 # Settings (environment): DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
 # dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
-# WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see the
-# README), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
+# WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see
+# docs/grasp_networks_history.md), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
 # see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
 # ANGLE_BACKGROUND_WEIGHT and WIDTH_BACKGROUND_WEIGHT (1, Eq. 9; 0: those terms on labelled pixels only,
 # see perception.losses),
