@@ -256,6 +256,37 @@ def test_postprocess_recovers_angle_and_width_from_raw_maps():
     assert float(maps.angle_confidence[31, 31]) == pytest.approx(1.0, abs=1e-5)
 
 
+@pytest.mark.parametrize("overlap", ["later", "narrowest"])
+def test_the_training_targets_decoded_as_network_output_score_as_right(tiny_dataset, overlap):
+    """The maps a network is trained to draw, read out by the evaluator's decoding, give right top-1 grasps and
+    classes: the maps, the decoding and the rectangle metric agree on their conventions. (Transposed maps or a
+    doubled opening fail here; a wrong angle often does not, since round objects are labelled at every angle.)"""
+    from perception.formats.autodetect import LazySamples
+    from perception.grasp_dataset import GraspDataset
+    from perception.grasp_decoding import RANKINGS
+    from perception.grasp_evaluation import in_crop, score_image
+
+    dataset = GraspDataset(list(LazySamples(tiny_dataset)), train=False, label_overlap=overlap)
+    scored = {r: [] for r in RANKINGS}
+    for i in range(len(dataset)):
+        item = dataset[i]
+        truths = in_crop(item["rectangles"], dataset.out_px)
+        if not truths:
+            continue
+        t = {k: v.numpy() for k, v in item["targets"].items()}
+        class_id = np.where(t["class_id"] == 255, 0, t["class_id"])
+        logits = 10.0 * np.eye(14, dtype=np.float32)[class_id].transpose(2, 0, 1)
+        maps = postprocess({"quality": t["quality"], "cos2": t["cos2"], "sin2": t["sin2"], "width": t["width"],
+                            "class_logits": logits})
+        for ranking in RANKINGS:
+            top = decode_grasps(maps, max_grasps=1, ranking=ranking)
+            scored[ranking].append(score_image(top[0] if top else None, truths))
+    for ranking, results in scored.items():
+        assert len(results) >= 6
+        assert sum(grasp_ok for grasp_ok, _ in results) >= len(results) - 1, ranking
+        assert all(class_ok is not False for _, class_ok in results), ranking
+
+
 def test_median_depth_ignores_missing_pixels():
     d = np.full((20, 20), 0.7, np.float32)
     d[8:12, 8:12] = 0.0
