@@ -15,10 +15,13 @@ import torch
 
 from cell.dataset.generate import DatasetConfig, run
 from perception import evaluate, fast_path, train
-from perception.grasp_decoding import PredictedMaps, decode_grasps, find_peaks, postprocess
-from perception.grasp_maps import covering_label_maps, rectangles_to_maps, width_to_map
+from perception.formats.autodetect import LazySamples
+from perception.grasp_dataset import GraspDataset
+from perception.grasp_decoding import RANKINGS, PredictedMaps, decode_grasps, find_peaks, postprocess
+from perception.grasp_evaluation import in_crop, score_image
+from perception.grasp_maps import IGNORE_CLASS, covering_label_maps, rectangles_to_maps, width_to_map
 from perception.grasp_network import GraspNetwork, median_depth_m
-from perception.grasp_rectangle import GraspRectangle
+from perception.grasp_rectangle import BACKGROUND_CLASS, NUM_CLASSES, GraspRectangle
 from perception.losses import LossWeights, grasp_loss, hard_pixel_loss, nearest_label_targets
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.models.channel_exchange import SharedConvExchange, exchange_channels, exchange_masks
@@ -261,11 +264,6 @@ def test_the_training_targets_decoded_as_network_output_score_as_right(tiny_data
     """The maps a network is trained to draw, read out by the evaluator's decoding, give right top-1 grasps and
     classes: the maps, the decoding and the rectangle metric agree on their conventions. (Transposed maps or a
     doubled opening fail here; a wrong angle often does not, since round objects are labelled at every angle.)"""
-    from perception.formats.autodetect import LazySamples
-    from perception.grasp_dataset import GraspDataset
-    from perception.grasp_decoding import RANKINGS
-    from perception.grasp_evaluation import in_crop, score_image
-
     dataset = GraspDataset(list(LazySamples(tiny_dataset)), train=False, label_overlap=overlap)
     scored = {r: [] for r in RANKINGS}
     for i in range(len(dataset)):
@@ -274,8 +272,8 @@ def test_the_training_targets_decoded_as_network_output_score_as_right(tiny_data
         if not truths:
             continue
         t = {k: v.numpy() for k, v in item["targets"].items()}
-        class_id = np.where(t["class_id"] == 255, 0, t["class_id"])
-        logits = 10.0 * np.eye(14, dtype=np.float32)[class_id].transpose(2, 0, 1)
+        class_id = np.where(t["class_id"] == IGNORE_CLASS, BACKGROUND_CLASS, t["class_id"])
+        logits = 10.0 * np.eye(NUM_CLASSES, dtype=np.float32)[class_id].transpose(2, 0, 1)
         maps = postprocess({"quality": t["quality"], "cos2": t["cos2"], "sin2": t["sin2"], "width": t["width"],
                             "class_logits": logits})
         for ranking in RANKINGS:
