@@ -60,10 +60,12 @@ class SharedConvExchange(nn.Module):
         return self.bn_rgb.weight[:half], self.bn_depth.weight[half:]
 
     def exchanged_channels(self) -> dict[str, int]:
-        """How many channels are exchanged now, each way, and how many own-half gammas are under theta."""
+        """How many channels are exchanged now, each way (none when exchange is off), and how many own-half
+        gammas are under theta."""
         a, b = exchange_masks(self.bn_rgb.weight.detach(), self.bn_depth.weight.detach(), self.threshold)
         g_rgb, g_depth = self.own_half_gammas()
-        return {"rgb_from_depth": int(a.sum()), "depth_from_rgb": int(b.sum()),
+        exchanged = (int(a.sum()), int(b.sum())) if self.exchange else (0, 0)
+        return {"rgb_from_depth": exchanged[0], "depth_from_rgb": exchanged[1],
                 "rgb_under_threshold": int((g_rgb.detach().abs() < self.threshold).sum()),
                 "depth_under_threshold": int((g_depth.detach().abs() < self.threshold).sum()),
                 "channels": int(self.bn_rgb.weight.shape[0])}

@@ -79,6 +79,18 @@ def test_exchange_layer_reports_and_ablation_exchanges_nothing():
     assert torch.allclose(y_rgb[:, 0], expected)
     off = build_model(ModelConfig("cegrnet_noexchange"))
     assert not any(layer.exchange for layer in off.exchange_layers)
+    off_layer = off.exchange_layers[0]
+    with torch.no_grad():
+        off_layer.bn_rgb.weight[0] = 0.0
+        off_layer.bn_depth.weight[-1] = 0.0
+    report = off_layer.exchanged_channels()
+    assert (report["rgb_from_depth"], report["depth_from_rgb"]) == (0, 0)
+    assert (report["rgb_under_threshold"], report["depth_under_threshold"]) == (1, 1)
+    off_layer.eval()
+    x = torch.randn(1, off_layer.conv.in_channels, 5, 5)
+    y_rgb, y_depth = off_layer(x, 2 * x)
+    assert torch.allclose(y_rgb, torch.relu(off_layer.bn_rgb(off_layer.conv(x))))
+    assert torch.allclose(y_depth, torch.relu(off_layer.bn_depth(off_layer.conv(2 * x))))
 
 
 def test_sparsity_penalty_covers_each_branch_own_half():
