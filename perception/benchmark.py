@@ -12,6 +12,10 @@ To tell the CPU's limit from the network's: the GFLOP of one pass (`perception.m
 each precision reaches, and the rate of a large matmul in fp32 and bf16 on this CPU (a reference for
 what its cores sustain; tuned convolutions may come near it, rarely far above), with the pass time that
 rate would give. Timings depend on the machine and its load: run it on an idle machine.
+
+On a CPU without bf16 in hardware the fast path is emulated and tens of times slower than fp32 (about 6 s a
+pass on a 2-core AVX2 CPU), so it is timed with EMULATED_REPEATS passes unless --repeats is given; the
+agreement check still decodes every image on it. Progress bars show how far each part is.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from perception import fast_path
 from perception.exceptions import PerceptionError
@@ -44,6 +49,10 @@ MAX_ANGLE_DEG = 5.0
 #: Side of the square matmul that measures the CPU's arithmetic rate.
 MATMUL_SIZE = 2048
 
+#: Default number of timed passes: on a fast path in hardware bf16, and on an emulated one.
+REPEATS = 30
+EMULATED_REPEATS = 5
+
 
 def matmul_gflops(dtype: torch.dtype, size: int, repeats: int = 5) -> float:
     """GFLOP/s of a (size x size) @ (size x size) matmul in `dtype` on this CPU (median of `repeats`)."""
@@ -58,21 +67,29 @@ def matmul_gflops(dtype: torch.dtype, size: int, repeats: int = 5) -> float:
     return 2 * size ** 3 / float(np.median(times)) / 1e9
 
 
-def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int) -> dict:
-    for x in inputs[:3]:
+def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int, desc: str = "time",
+                 progress: bool = False) -> dict:
+    """Median and p90 ms of `repeats` forward passes, after up to 3 warm-up passes."""
+    warmup = min(3, len(inputs))
+    bar = tqdm(total=warmup + repeats, desc=desc, unit="pass", disable=not progress, leave=False)
+    for x in inputs[:warmup]:
         net.forward(x)
+        bar.update(1)
     times = []
     for i in range(repeats):
         x = inputs[i % len(inputs)]
         t0 = time.perf_counter()
         net.forward(x)
         times.append((time.perf_counter() - t0) * 1e3)
+        bar.update(1)
+    bar.close()
     return {"ms_median": float(np.median(times)), "ms_p90": float(np.percentile(times, 90)), "runs": repeats}
 
 
-def top_grasps(net: GraspNetwork, inputs: list[torch.Tensor]):
+def top_grasps(net: GraspNetwork, inputs: list[torch.Tensor], desc: str = "decode", progress: bool = False):
+    """The top decoded grasp of each input (None where none is found)."""
     out = []
-    for x in inputs:
+    for x in tqdm(inputs, desc=desc, unit="image", disable=not progress, leave=False):
         raw = net.forward(x)
         g = decode_grasps(postprocess(raw, index=0), max_grasps=1)
         out.append(g[0] if g else None)
@@ -104,11 +121,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                                                  Path("perception/weights/grconvnet.pt")])
     p.add_argument("--data", type=Path, default=None, help="dataset root for real test images (optional)")
     p.add_argument("--images", type=int, default=50, help="test images for the agreement check (default: 50)")
-    p.add_argument("--repeats", type=int, default=30, help="timed forward passes per setting (default: 30)")
+    p.add_argument("--repeats", type=int, default=None,
+                   help=f"timed forward passes per setting (default: {REPEATS}; an emulated fast path: "
+                        f"{EMULATED_REPEATS})")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--json", type=Path, default=None, help="write the figures here")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
-    if args.images < 1 or args.repeats < 1:
+    if args.images < 1 or (args.repeats is not None and args.repeats < 1):
         p.error("--images and --repeats must be >= 1")
     return args
 
@@ -133,24 +153,33 @@ def main(argv: list[str] | None = None) -> int:
     native = fast_path.bf16_supported()
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 in hardware: {native}"
           + ("" if native else " (the fast path below emulates bf16; precision 'auto' picks fp32 on this CPU)"))
-    matmul = {"fp32": matmul_gflops(torch.float32, MATMUL_SIZE), "bf16": matmul_gflops(torch.bfloat16, MATMUL_SIZE)}
-    print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {matmul['fp32']:.0f} GFLOP/s, bf16 {matmul['bf16']:.0f} "
-          f"GFLOP/s")
+    repeats = {"fp32": args.repeats or REPEATS, "fast": args.repeats or (REPEATS if native else EMULATED_REPEATS)}
+    if repeats["fast"] < repeats["fp32"]:
+        print(f"the emulated fast path is timed with {repeats['fast']} passes (--repeats sets both)")
+    bf16_size = MATMUL_SIZE if native else MATMUL_SIZE // 4  # an emulated 2048 matmul takes about a minute
+    matmul = {"fp32": matmul_gflops(torch.float32, MATMUL_SIZE), "bf16": matmul_gflops(torch.bfloat16, bf16_size)}
+    print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {matmul['fp32']:.3g} GFLOP/s, bf16 {matmul['bf16']:.3g} "
+          f"GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
+    progress = not args.quiet
     results = []
     for path, model, config in models:
         gflop = sum(convolution_flops(model, tuple(inputs[0].shape)).values()) / 1e9
-        entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul}
+        entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul,
+                 "matmul_size": {"fp32": MATMUL_SIZE, "bf16": bf16_size}, "bf16_in_hardware": native}
         nets = {}
         for precision in ("fp32", "fast"):
             nets[precision] = GraspNetwork(copy.deepcopy(model), config, precision=precision)
-            entry[precision] = time_forward(nets[precision], inputs, args.repeats)
+            entry[precision] = time_forward(nets[precision], inputs, repeats[precision],
+                                            desc=f"{path.name} {precision}", progress=progress)
             entry[precision]["gflops"] = gflop / entry[precision]["ms_median"] * 1e3
         line = (f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass): fp32 {entry['fp32']['ms_median']:.1f} ms "
                 f"({entry['fp32']['gflops']:.0f} GFLOP/s), fast path {entry['fast']['ms_median']:.1f} ms median "
                 f"(p90 {entry['fast']['ms_p90']:.1f}; {entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate "
                 f"{gflop / matmul['bf16'] * 1e3:.1f} ms)")
         if args.data is not None:
-            entry["agreement"] = agreement(top_grasps(nets["fast"], inputs), top_grasps(nets["fp32"], inputs))
+            entry["agreement"] = agreement(
+                top_grasps(nets["fast"], inputs, desc=f"{path.name} top grasp, fast", progress=progress),
+                top_grasps(nets["fp32"], inputs, desc=f"{path.name} top grasp, fp32", progress=progress))
             a = entry["agreement"]
             line += (f"; top grasp fast vs fp32 on {a['images']} test images: {a['within_2px_5deg']} within 2 px and "
                      f"5 deg, max {a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg, same class "

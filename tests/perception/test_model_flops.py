@@ -43,3 +43,22 @@ def test_the_benchmark_reports_the_rate_of_each_precision_and_of_a_matmul(tmp_pa
     for precision in ("fp32", "fast"):
         assert entry[precision]["gflops"] == gflop / entry[precision]["ms_median"] * 1e3
     assert "GFLOP per pass" in capsys.readouterr().out
+
+
+def test_the_benchmark_times_an_emulated_fast_path_with_fewer_passes(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(benchmark, "MATMUL_SIZE", 64)
+    monkeypatch.setattr(benchmark, "REPEATS", 4)
+    monkeypatch.setattr(benchmark, "EMULATED_REPEATS", 2)
+    monkeypatch.setattr(benchmark.fast_path, "bf16_supported", lambda cpuinfo_text=None: False)
+    config = ModelConfig("grconvnet", channels=4)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(config), config)
+    out = tmp_path / "bench.json"
+    assert benchmark.main(["--weights", str(weights), "--quiet", "--json", str(out)]) == 0
+    entry = json.loads(out.read_text())[0]
+    assert (entry["fp32"]["runs"], entry["fast"]["runs"]) == (4, 2)
+    assert entry["matmul_size"] == {"fp32": 64, "bf16": 16} and entry["bf16_in_hardware"] is False
+    assert "timed with 2 passes" in capsys.readouterr().out
+    assert benchmark.main(["--weights", str(weights), "--quiet", "--repeats", "3", "--json", str(out)]) == 0
+    entry = json.loads(out.read_text())[0]
+    assert (entry["fp32"]["runs"], entry["fast"]["runs"]) == (3, 3)  # --repeats sets both
