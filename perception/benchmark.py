@@ -14,7 +14,7 @@ what its cores sustain; tuned convolutions may come near it, rarely far above), 
 rate would give. Timings depend on the machine and its load: run it on an idle machine.
 
 On a CPU without bf16 in hardware the fast path is emulated and tens of times slower than fp32 (about 6 s a
-pass on a 2-core AVX2 CPU), so it is timed with EMULATED_REPEATS passes unless --repeats is given; the
+pass on a 2-core AVX2 CPU), so it is timed with 5 passes (EMULATED_REPEATS) unless --repeats is given; the
 agreement check still decodes every image on it. Progress bars show how far each part is.
 """
 
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     repeats = {"fp32": args.repeats or REPEATS, "fast": args.repeats or (REPEATS if native else EMULATED_REPEATS)}
     if repeats["fast"] < repeats["fp32"]:
         print(f"the emulated fast path is timed with {repeats['fast']} passes (--repeats sets both)")
-    bf16_size = MATMUL_SIZE if native else MATMUL_SIZE // 4  # an emulated 2048 matmul takes about a minute
+    bf16_size = MATMUL_SIZE if native else MATMUL_SIZE // 4  # emulated at 2048: under 0.5 GFLOP/s, over 30 s a matmul
     matmul = {"fp32": matmul_gflops(torch.float32, MATMUL_SIZE), "bf16": matmul_gflops(torch.bfloat16, bf16_size)}
     print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {matmul['fp32']:.3g} GFLOP/s, bf16 {matmul['bf16']:.3g} "
           f"GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
