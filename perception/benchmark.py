@@ -67,6 +67,11 @@ def matmul_gflops(dtype: torch.dtype, size: int, repeats: int = 5) -> float:
     return 2 * size ** 3 / float(np.median(times)) / 1e9
 
 
+def rate_text(gflops: float) -> str:
+    """A GFLOP/s figure for print: whole numbers from 10 on, three significant digits below (never "0")."""
+    return f"{gflops:.0f}" if gflops >= 10 else f"{gflops:.3g}"
+
+
 def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int, desc: str = "time",
                  progress: bool = False) -> dict:
     """Median and p90 ms of `repeats` forward passes, after up to 3 warm-up passes."""
@@ -158,8 +163,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"the emulated fast path is timed with {repeats['fast']} passes (--repeats sets both)")
     bf16_size = MATMUL_SIZE if native else MATMUL_SIZE // 4  # emulated at 2048: under 0.5 GFLOP/s, over 30 s a matmul
     matmul = {"fp32": matmul_gflops(torch.float32, MATMUL_SIZE), "bf16": matmul_gflops(torch.bfloat16, bf16_size)}
-    print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {matmul['fp32']:.3g} GFLOP/s, bf16 {matmul['bf16']:.3g} "
-          f"GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
+    print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {rate_text(matmul['fp32'])} GFLOP/s, bf16 "
+          f"{rate_text(matmul['bf16'])} GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
     progress = not args.quiet
     results = []
     for path, model, config in models:

@@ -62,3 +62,7 @@ def test_the_benchmark_times_an_emulated_fast_path_with_fewer_passes(tmp_path, m
     assert benchmark.main(["--weights", str(weights), "--quiet", "--repeats", "3", "--json", str(out)]) == 0
     entry = json.loads(out.read_text())[0]
     assert (entry["fp32"]["runs"], entry["fast"]["runs"]) == (3, 3)  # --repeats sets both
+
+
+def test_matmul_rates_print_as_whole_numbers_or_three_digits():
+    assert [benchmark.rate_text(x) for x in (1834.6, 176.2, 1.2449, 0.0421)] == ["1835", "176", "1.24", "0.0421"]
