@@ -12,6 +12,8 @@ is the highest quality peak, the paper's ranking, as every stage of the shipped 
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
 OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.md (its fields as JSON in NAME.json).
+With --ema-decay D, validation scores and best.pt keeps a moving average of the weights
+(`perception.weight_average`), and each validation also scores the trained weights (raw_grasp_accuracy).
 
 The same command with the same seed gives the same weights (batch order, augmentation and
 initialisation are seeded; torch CPU kernels are deterministic for a fixed thread count). `--device cuda`
@@ -48,6 +50,7 @@ from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_network import GraspNetwork
 from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
+from perception.weight_average import WeightAverage
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
 #: The output heads that `--train-only` may name (the keys of `GraspDecoder.heads`).
@@ -109,6 +112,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="read each training image from disk when a batch needs it instead of holding them all in "
                         "memory (about 2.5 MB per 640 x 480 image); the same batches, so the same weights")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    p.add_argument("--ema-decay", type=float, default=0.0, metavar="D",
+                   help="validate and keep (best.pt) an exponential moving average of the weights with this decay, "
+                        "e.g. 0.995 (perception.weight_average); each validation also scores the trained weights "
+                        "themselves, as raw_grasp_accuracy (default: 0, off, the paper's)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--init", type=Path, default=None, metavar="WEIGHTS",
                    help="start a new run from these weights (fine-tuning; a fresh optimiser) instead of a seeded "
@@ -131,6 +138,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--val-images must be >= 1")
     if not args.lr > 0:
         p.error("--lr must be > 0")
+    if not 0 <= args.ema_decay < 1:
+        p.error("--ema-decay must be in [0, 1) (0: off)")
     if not args.hard_quality_weight >= 0:
         p.error("--hard-quality-weight must be >= 0")
     if not args.ungraspable_weight >= 0:
@@ -196,6 +205,9 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
         vs = [v["step"] for v in validations]
         ax_acc.plot(vs, [100 * (v["grasp_accuracy"] or 0) for v in validations], "o-", label="grasp (rectangle metric)")
         ax_acc.plot(vs, [100 * (v["class_accuracy"] or 0) for v in validations], "s-", label="class")
+        if any("raw_grasp_accuracy" in v for v in validations):
+            raw = [(v["step"], 100 * (v["raw_grasp_accuracy"] or 0)) for v in validations if "raw_grasp_accuracy" in v]
+            ax_acc.plot(*zip(*raw), "x--", alpha=0.7, label="grasp, trained weights (not averaged)")
     ax_acc.set_xlabel("step")
     ax_acc.set_ylabel("validation accuracy (%)")
     ax_acc.set_ylim(0, 100)
@@ -288,7 +300,9 @@ def model_card(metrics: dict) -> str:
           "object shapes and scenes; all of it training data) |" for e in extra_sets(metrics)),
         f"| training | seed {metrics['seed']}, {metrics['steps']} steps of batch {metrics['batch_size']} "
         f"({stage_epochs(metrics)}), Adam lr {metrics['lr']} (the last stage's; see the commands), "
-        f"precision {metrics['precision']} |",
+        f"precision {metrics['precision']}"
+        + (f"; kept weights: their moving average, decay {metrics['ema_decay']}" if metrics.get("ema_decay") else "")
+        + " |",
         f"| wall time | {metrics['wall_seconds'] / 60:.1f} min on {metrics['machine']} |",
         f"| best step | {best.get('step')} |",
         f"| validation grasp accuracy | {100 * best.get('grasp_accuracy', 0):.1f} % ({best.get('images')} images) |",
@@ -376,6 +390,11 @@ def train(args: argparse.Namespace) -> dict:
         optimizer.load_state_dict(ckpt["optimizer"])
         torch.set_rng_state(ckpt["torch_rng"])
         state = ckpt["state"]
+    # The average starts from the weights this stage starts from, or continues the checkpoint's.
+    average = WeightAverage(model, args.ema_decay) if args.ema_decay else None
+    if average is not None and args.resume and ckpt.get("weight_average") is not None:
+        average.load_state_dict(ckpt["weight_average"])
+        average.decay = args.ema_decay
 
     command = "python -m perception.train " + " ".join(shlex.quote(a) for a in sys.argv[1:]) \
         if sys.argv and sys.argv[0].endswith("train.py") else "python -m perception.train (called from Python)"
@@ -388,6 +407,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "label_overlap": args.label_overlap,
                                            "angle_target": args.angle_target,
                                            "train_only": args.train_only,
+                                           "ema_decay": args.ema_decay,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
@@ -401,14 +421,21 @@ def train(args: argparse.Namespace) -> dict:
     t_start = time.perf_counter() - state["wall_seconds"]
     bar = tqdm(total=args.steps, initial=state["step"], desc=f"train {args.model}", unit="step", disable=not progress)
 
+    kept = average.model if average is not None else model  # the weights validation scores and best.pt keeps
+
     def validate() -> dict:
-        net = GraspNetwork(model, config, precision=precision, device=device)
-        result = evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
-        set_training_mode(model, args.train_only)
+        def score(network: torch.nn.Module) -> dict:
+            net = GraspNetwork(network, config, precision=precision, device=device)
+            return evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
+        result = score(kept)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
                   "class_accuracy": result["class_accuracy"]}
-        if hasattr(model, "exchange_report"):
-            record["exchange"] = model.exchange_report()
+        if average is not None:
+            raw = score(model)
+            record.update(raw_grasp_accuracy=raw["grasp_accuracy"], raw_class_accuracy=raw["class_accuracy"])
+        set_training_mode(model, args.train_only)
+        if hasattr(kept, "exchange_report"):
+            record["exchange"] = kept.exchange_report()
         return record
 
     set_training_mode(model, args.train_only)
@@ -432,6 +459,8 @@ def train(args: argparse.Namespace) -> dict:
             for group in optimizer.param_groups:
                 group["lr"] = lr_at(state["step"])
             optimizer.step()
+            if average is not None:
+                average.update(model)
             state["step"] += 1
             state["history"].append({"step": state["step"], "loss": float(loss.detach()), "lr": lr_at(state["step"] - 1),
                                      **parts_loss})
@@ -444,13 +473,16 @@ def train(args: argparse.Namespace) -> dict:
                 best = state["best"]
                 if best is None or key > (best["grasp_accuracy"] or 0.0, best["class_accuracy"] or 0.0):
                     state["best"] = record
-                    save_weights(out / "best.pt", model, config, {"step": state["step"], "validation": record,
-                                                                  "command": command})
+                    save_weights(out / "best.pt", kept, config, {"step": state["step"], "validation": record,
+                                                                 "command": command})
                 state["wall_seconds"] = time.perf_counter() - t_start
                 torch.save({"model": args.model, "state_dict": model.state_dict(), "optimizer": optimizer.state_dict(),
-                            "torch_rng": torch.get_rng_state(), "state": state}, last_path)
+                            "torch_rng": torch.get_rng_state(), "state": state,
+                            "weight_average": average.state_dict() if average is not None else None}, last_path)
                 bar.write(f"step {state['step']}: val grasp {100 * (record['grasp_accuracy'] or 0):.1f} %, "
                           f"class {100 * (record['class_accuracy'] or 0):.1f} %"
+                          + (f" (trained weights {100 * (record['raw_grasp_accuracy'] or 0):.1f} %)"
+                             if "raw_grasp_accuracy" in record else "")
                           + (f", exchanged {[r['rgb_from_depth'] + r['depth_from_rgb'] for r in record['exchange']]}"
                              if "exchange" in record else ""))
             if state["step"] >= args.steps:
@@ -465,6 +497,7 @@ def train(args: argparse.Namespace) -> dict:
         "val_data": [str(v) for v in args.val_data], "validation_images": len(val_ds),
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
+        "ema_decay": args.ema_decay,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
         "machine": machine_description(device), "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
