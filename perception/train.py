@@ -56,6 +56,9 @@ from perception.weights_io import load_state_into, read_weights_file, save_weigh
 #: The output heads that `--train-only` may name (the keys of `GraspDecoder.heads`).
 HEAD_NAMES = ("quality", "cos2", "sin2", "width", "class_logits")
 
+#: `--ema-decay`'s ramp: the average's decay reaches 63 % of D after this many steps (`perception.weight_average`).
+EMA_RAMP_UPDATES = 20
+
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m perception.train", description=__doc__.split("\n\n")[0],
@@ -391,7 +394,7 @@ def train(args: argparse.Namespace) -> dict:
         torch.set_rng_state(ckpt["torch_rng"])
         state = ckpt["state"]
     # The average starts from the weights this stage starts from, or continues the checkpoint's.
-    average = WeightAverage(model, args.ema_decay) if args.ema_decay else None
+    average = WeightAverage(model, args.ema_decay, ramp_updates=EMA_RAMP_UPDATES) if args.ema_decay else None
     if average is not None and args.resume and ckpt.get("weight_average") is not None:
         average.load_state_dict(ckpt["weight_average"])
         average.decay = args.ema_decay

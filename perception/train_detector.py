@@ -21,7 +21,6 @@ Same command, same seed, same thread count: same weights.
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import math
 import platform
@@ -45,6 +44,7 @@ from perception.detection.weights import load_detector, save_detector
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets
+from perception.weight_average import WeightAverage
 from perception.weights_io import WeightsError
 
 
@@ -92,30 +92,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.warmup < 0:
         p.error("--warmup must be >= 0")
     return args
-
-
-class ModelEMA:
-    """Exponential moving average of a model's parameters and buffers (YOLOv5's ModelEMA).
-
-    decay at update n = decay * (1 - exp(-n / 200)), so early updates follow the model closely."""
-
-    def __init__(self, model: torch.nn.Module, decay: float, updates: int = 0) -> None:
-        self.ema = copy.deepcopy(model).eval()
-        for p in self.ema.parameters():
-            p.requires_grad_(False)
-        self.decay = decay
-        self.updates = updates
-
-    @torch.no_grad()
-    def update(self, model: torch.nn.Module) -> None:
-        self.updates += 1
-        d = self.decay * (1 - math.exp(-self.updates / 200))
-        own = model.state_dict()
-        for k, v in self.ema.state_dict().items():
-            if v.dtype.is_floating_point:
-                v.mul_(d).add_(own[k].detach(), alpha=1 - d)
-            else:
-                v.copy_(own[k])
 
 
 def lr_factor(step: int, steps: int, warmup: int) -> float:
@@ -275,7 +251,7 @@ def train(args: argparse.Namespace) -> dict:
         init_from_weights(model, args.init_from)
     model = fast_path.prepare_model(model)
     optimizer = make_optimizer(model, args.lr, args.weight_decay)
-    ema = ModelEMA(model, args.ema_decay)
+    ema = WeightAverage(model, args.ema_decay, ramp_updates=200)  # YOLOv5's ramp
     loss_fn = DetectionLoss(model.anchors_px, STRIDES, config.num_classes, (config.input_height_px, config.input_width_px))
     rng = np.random.default_rng(args.seed)
     aug = Augmentation.none() if args.no_augment else Augmentation()
@@ -291,7 +267,7 @@ def train(args: argparse.Namespace) -> dict:
         if ck.get("config") != config.to_dict():
             raise WeightsError(f"{last}: run was made with another detector config; use the same options")
         model.load_state_dict(ck["model"])
-        ema.ema.load_state_dict(ck["ema"])
+        ema.model.load_state_dict(ck["ema"])
         ema.updates = int(ck["ema_updates"])
         optimizer.load_state_dict(ck["optimizer"])
         rng.bit_generator.state = json.loads(ck["rng"])
@@ -314,8 +290,8 @@ def train(args: argparse.Namespace) -> dict:
 
     def checkpoint() -> None:
         state["wall_seconds"] = wall0 + time.perf_counter() - t_start
-        save_detector(out / "last_ema.pt", ema.ema, {"step": state["step"]})
-        torch.save({"model": model.state_dict(), "ema": ema.ema.state_dict(), "ema_updates": ema.updates,
+        save_detector(out / "last_ema.pt", ema.model, {"step": state["step"]})
+        torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
                     "optimizer": optimizer.state_dict(), "rng": json.dumps(rng.bit_generator.state),
                     "state": json.dumps(state), "config": config.to_dict()}, out / "last.pt.tmp")
         (out / "last.pt.tmp").replace(out / "last.pt")
@@ -357,11 +333,11 @@ def train(args: argparse.Namespace) -> dict:
         bar.set_postfix(loss=f"{parts_['total']:.3f}", box=f"{parts_['box']:.3f}", obj=f"{parts_['obj']:.3f}",
                         cls=f"{parts_['cls']:.3f}")
         if state["step"] % args.val_every == 0 or state["step"] == args.steps:
-            v = _validate(ema.ema, val_cache, precision, state["step"])
+            v = _validate(ema.model, val_cache, precision, state["step"])
             state["validations"].append(v)
             if state["best"] is None or v["fitness"] > state["best"]["fitness"]:
                 state["best"] = v
-                save_detector(out / "best.pt", ema.ema, {"step": v["step"], "val": v})
+                save_detector(out / "best.pt", ema.model, {"step": v["step"], "val": v})
             tqdm.write(f"step {v['step']}: val mAP50 {v['map50']:.4f} mAP50-95 {v['map50_95']:.4f} "
                        f"P {v['precision']:.3f} R {v['recall']:.3f} (best step {state['best']['step']})",
                        file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 import torch
@@ -17,22 +18,22 @@ def test_the_average_follows_the_formula_on_hand_set_weights():
     net = torch.nn.Sequential(torch.nn.Linear(2, 1, bias=False), torch.nn.BatchNorm1d(1))
     with torch.no_grad():
         net[0].weight.fill_(1.0)
-    average = WeightAverage(net, decay=0.5)
+    average = WeightAverage(net, decay=0.5, ramp_updates=2)
     expected = 1.0
-    for updates, value in enumerate((3.0, 5.0, 7.0)):
+    for updates, value in enumerate((3.0, 5.0, 7.0), start=1):
         with torch.no_grad():
             net[0].weight.fill_(value)
         net[1].num_batches_tracked += 4
         average.update(net)
-        d = decay_at(0.5, updates)
+        d = decay_at(0.5, updates, 2)
         expected = d * expected + (1 - d) * value
         assert torch.allclose(average.model[0].weight, torch.full((1, 2), expected))
-    assert decay_at(0.5, 0) == pytest.approx(0.1) and decay_at(0.5, 100) == 0.5
+    assert decay_at(0.5, 2, 2) == pytest.approx(0.5 * (1 - math.exp(-1))) and decay_at(0.5, 10**4, 2) == 0.5
     assert average.model[1].num_batches_tracked.item() == 12  # integer buffers are copied, not averaged
     assert not any(p.requires_grad for p in average.model.parameters())
     assert torch.all(net[0].weight == 7.0)  # the trained network is not touched
     with pytest.raises(ValueError, match="decay"):
-        WeightAverage(net, decay=1.0)
+        WeightAverage(net, decay=1.0, ramp_updates=2)
 
 
 @pytest.fixture(scope="module")
