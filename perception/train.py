@@ -206,15 +206,17 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
     ax_loss.legend()
     if validations:
         vs = [v["step"] for v in validations]
-        ax_acc.plot(vs, [100 * (v["grasp_accuracy"] or 0) for v in validations], "o-", label="grasp (rectangle metric)")
+        averaged = any("raw_grasp_accuracy" in v for v in validations)
+        ax_acc.plot(vs, [100 * (v["grasp_accuracy"] or 0) for v in validations], "o-",
+                    label="grasp (rectangle metric)" + (", moving average (kept)" if averaged else ""))
         ax_acc.plot(vs, [100 * (v["class_accuracy"] or 0) for v in validations], "s-", label="class")
-        if any("raw_grasp_accuracy" in v for v in validations):
+        if averaged:
             raw = [(v["step"], 100 * (v["raw_grasp_accuracy"] or 0)) for v in validations if "raw_grasp_accuracy" in v]
             ax_acc.plot(*zip(*raw), "x--", alpha=0.7, label="grasp, trained weights (not averaged)")
     ax_acc.set_xlabel("step")
     ax_acc.set_ylabel("validation accuracy (%)")
     ax_acc.set_ylim(0, 100)
-    ax_acc.legend(loc="lower right")
+    ax_acc.legend(loc="best")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
