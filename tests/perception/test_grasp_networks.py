@@ -30,13 +30,6 @@ from perception.weights_io import WeightsError, load_weights, save_weights
 PAPER_PARAMETERS = 1.9e6
 
 
-@pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("grasp_nets") / "data"
-    run(DatasetConfig(out=str(out), scenes=8, seed=11, width_px=320, height_px=240), progress=False)
-    return out
-
-
 @pytest.mark.parametrize("name", MODEL_NAMES)
 def test_output_shapes_and_parameter_count(name):
     model = build_model(ModelConfig(name))

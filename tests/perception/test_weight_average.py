@@ -8,7 +8,6 @@ import math
 import pytest
 import torch
 
-from cell.dataset.generate import DatasetConfig, run
 from perception import train
 from perception.weight_average import WeightAverage, decay_at
 from perception.weights_io import read_weights_file
@@ -34,13 +33,6 @@ def test_the_average_follows_the_formula_on_hand_set_weights():
     assert torch.all(net[0].weight == 7.0)  # the trained network is not touched
     with pytest.raises(ValueError, match="decay"):
         WeightAverage(net, decay=1.0, ramp_updates=2)
-
-
-@pytest.fixture(scope="module")
-def tiny_dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("weight_average") / "data"
-    run(DatasetConfig(out=str(out), scenes=8, seed=11, width_px=320, height_px=240), progress=False)
-    return out
 
 
 def _train(data, out, steps, *extra, val_every=2):
