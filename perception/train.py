@@ -12,6 +12,9 @@ is the highest quality peak, the paper's ranking, as every stage of the shipped 
 by validation grasp accuracy (ties: class accuracy) is kept as OUT/best.pt. OUT/last.pt holds the
 optimiser state: `--resume` continues a run exactly where it stopped. At the end: OUT/metrics.json,
 OUT/training_curves.png and OUT/MODEL_CARD.md; --weights-out copies best.pt there, with the card beside it as NAME.md (its fields as JSON in NAME.json).
+With --keep last, best.pt is the last checkpoint instead. --bn-images N re-estimates the BatchNorm running
+statistics over the first N training images before each validation (`perception.batchnorm_statistics`), so a
+checkpoint is scored (and kept) with the statistics of its own weights rather than of the last few batches.
 With --ema-decay D, validation scores and best.pt keeps a moving average of the weights
 (`perception.weight_average`), and each validation also scores the trained weights (raw_grasp_accuracy).
 
@@ -50,6 +53,7 @@ from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_network import GraspNetwork
 from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
+from perception.batchnorm_statistics import reestimate_batchnorm
 from perception.weight_average import WeightAverage
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
@@ -119,6 +123,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="validate and keep (best.pt) an exponential moving average of the weights with this decay, "
                         "e.g. 0.995 (perception.weight_average); each validation also scores the trained weights "
                         "themselves, as raw_grasp_accuracy (default: 0, off, the paper's)")
+    p.add_argument("--bn-images", type=int, default=0, metavar="N",
+                   help="before each validation, re-estimate the BatchNorm running statistics over the first N "
+                        "training images, without augmentation (perception.batchnorm_statistics; default: 0, off, "
+                        "the running statistics of training)")
+    p.add_argument("--keep", choices=("best", "last"), default="best",
+                   help="what best.pt (and --weights-out) keeps: the checkpoint with the best validation accuracy, "
+                        "or the last one (default: best)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.add_argument("--init", type=Path, default=None, metavar="WEIGHTS",
                    help="start a new run from these weights (fine-tuning; a fresh optimiser) instead of a seeded "
@@ -141,6 +152,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--val-images must be >= 1")
     if not args.lr > 0:
         p.error("--lr must be > 0")
+    if args.bn_images < 0:
+        p.error("--bn-images must be >= 0 (0: off)")
+    if args.bn_images % args.batch_size:
+        p.error(f"--bn-images must be a multiple of --batch-size ({args.batch_size}): each batch counts equally")
+    if args.bn_images and args.train_only:
+        p.error("--bn-images re-estimates every BatchNorm layer; --train-only freezes them: use one of them")
     if not 0 <= args.ema_decay < 1:
         p.error("--ema-decay must be in [0, 1) (0: off)")
     if not args.hard_quality_weight >= 0:
@@ -307,9 +324,12 @@ def model_card(metrics: dict) -> str:
         f"({stage_epochs(metrics)}), Adam lr {metrics['lr']} (the last stage's; see the commands), "
         f"precision {metrics['precision']}"
         + (f"; kept weights: their moving average, decay {metrics['ema_decay']}" if metrics.get("ema_decay") else "")
+        + (f"; BatchNorm statistics re-estimated on {metrics['bn_images']} training images before each validation"
+           if metrics.get("bn_images") else "")
+        + ("; kept: the last checkpoint" if metrics.get("keep") == "last" else "")
         + " |",
         f"| wall time | {metrics['wall_seconds'] / 60:.1f} min on {metrics['machine']} |",
-        f"| best step | {best.get('step')} |",
+        f"| {'kept' if metrics.get('keep') == 'last' else 'best'} step | {best.get('step')} |",
         f"| validation grasp accuracy | {100 * best.get('grasp_accuracy', 0):.1f} % ({best.get('images')} images) |",
         f"| validation class accuracy | {100 * (best.get('class_accuracy') or 0):.1f} % |",
     ]
@@ -367,6 +387,10 @@ def train(args: argparse.Namespace) -> dict:
     if not args.samples_on_disk:
         val_samples = read_part(val_samples, list(range(len(val_samples))), what="validation scenes", progress=progress)
     val_ds = GraspDataset(val_samples, train=False)
+    if args.bn_images > len(train_samples):
+        raise PerceptionError(f"--bn-images {args.bn_images}: there are only {len(train_samples)} training images")
+    # The images that re-estimate BatchNorm's statistics: the first training images, as evaluation sees them.
+    bn_ds = GraspDataset(train_samples[: args.bn_images], train=False) if args.bn_images else None
 
     torch.manual_seed(args.seed)
     config = ModelConfig(name=args.model)
@@ -413,6 +437,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "angle_target": args.angle_target,
                                            "train_only": args.train_only,
                                            "ema_decay": args.ema_decay,
+                                           "bn_images": args.bn_images, "keep": args.keep,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
@@ -429,6 +454,11 @@ def train(args: argparse.Namespace) -> dict:
     kept = average.model if average is not None else model  # the weights validation scores and best.pt keeps
 
     def validate() -> dict:
+        if bn_ds is not None:
+            loader = DataLoader(bn_ds, batch_size=args.batch_size, shuffle=False, num_workers=0,
+                                collate_fn=collate_grasp_batch)
+            reestimate_batchnorm(kept, (batch["input"] for batch in loader), precision=precision, device=device)
+
         def score(network: torch.nn.Module) -> dict:
             net = GraspNetwork(network, config, precision=precision, device=device)
             return evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
@@ -476,7 +506,8 @@ def train(args: argparse.Namespace) -> dict:
                 state["validations"].append(record)
                 key = (record["grasp_accuracy"] or 0.0, record["class_accuracy"] or 0.0)
                 best = state["best"]
-                if best is None or key > (best["grasp_accuracy"] or 0.0, best["class_accuracy"] or 0.0):
+                if args.keep == "last" or best is None or \
+                        key > (best["grasp_accuracy"] or 0.0, best["class_accuracy"] or 0.0):
                     state["best"] = record
                     save_weights(out / "best.pt", kept, config, {"step": state["step"], "validation": record,
                                                                  "command": command})
@@ -502,7 +533,7 @@ def train(args: argparse.Namespace) -> dict:
         "val_data": [str(v) for v in args.val_data], "validation_images": len(val_ds),
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
-        "ema_decay": args.ema_decay,
+        "ema_decay": args.ema_decay, "bn_images": args.bn_images, "keep": args.keep,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
         "machine": machine_description(device), "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),
