@@ -42,6 +42,7 @@ from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from perception import fast_path
+from perception.batchnorm_statistics import reestimate_batchnorm
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
 from perception.experiment_data import (SamplesOnDisk, dataset_parts, extra_set_records, extra_training_sets, read_part,
@@ -53,7 +54,6 @@ from perception.grasp_maps import OVERLAP_RULES
 from perception.grasp_network import GraspNetwork
 from perception.losses import ANGLE_TARGETS, LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
-from perception.batchnorm_statistics import reestimate_batchnorm
 from perception.weight_average import WeightAverage
 from perception.weights_io import load_state_into, read_weights_file, save_weights
 
