@@ -51,6 +51,8 @@ def reestimate_batchnorm(model: torch.nn.Module, batches: Iterable[torch.Tensor]
         model.train(was_training)
     if images == 0:
         for m, (mean, var, count) in zip(layers, saved):
-            m.running_mean.copy_(mean), m.running_var.copy_(var), m.num_batches_tracked.copy_(count)
+            m.running_mean.copy_(mean)
+            m.running_var.copy_(var)
+            m.num_batches_tracked.copy_(count)
         raise ValueError("reestimate_batchnorm: no batches given")
     return images
