@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# One call of the workplace's `device` tool: make the dataset, train CE-GR-NET for as many steps as the time
-# budget allows, evaluate it, and leave the results in $OUT (at most 8 files come back from there).
+# One call of the workplace's `device` tool: make the dataset, train a grasp network (MODEL, CE-GR-NET by default)
+# for as many steps as the time budget allows, evaluate it, and leave the results in $OUT (at most 8 files come
+# back from there).
 #
 #   bash perception/train_on_lent_gpu.sh                     # on the lent machine (see the README)
 #   DEVICE=cpu DATA=data/cell_tune BUDGET_S=300 OUT=/tmp/out bash perception/train_on_lent_gpu.sh  # dry run
 #
-# Settings (environment): DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
+# Settings (environment): MODEL (cegrnet; or grconvnet, cegrnet_noexchange), DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
 # dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see
 # docs/grasp_networks_history.md), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
@@ -22,6 +23,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start_s=$SECONDS
 OUT=${OUT:?set OUT to the folder the results go to}
+MODEL=${MODEL:-cegrnet}
 DEVICE=${DEVICE:-cuda}
 SCENES=${SCENES:-2000}
 DATA_SEED=${DATA_SEED:-0}
@@ -37,7 +39,7 @@ WIDTH_BACKGROUND_WEIGHT=${WIDTH_BACKGROUND_WEIGHT:-1}
 INIT=${INIT:-}
 LR=${LR:-1e-3}
 DATA=${DATA:-/tmp/cell_gpu_${SCENES}_${DATA_SEED}}
-RUN=${RUN:-/tmp/run_cegrnet_gpu}
+RUN=${RUN:-/tmp/run_${MODEL}_gpu}
 PYTHON=${PYTHON:-python3}
 export MUJOCO_GL=${MUJOCO_GL:-egl} PYTHONUNBUFFERED=1
 mkdir -p "$OUT"
@@ -87,13 +89,13 @@ say "training $steps steps from step $done_steps (validation every $val_every)"
 
 # The timeout keeps the evaluation and the copies inside the budget; checkpoints are written at each validation.
 timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
-  "$PYTHON" -m perception.train --model cegrnet --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
+  "$PYTHON" -m perception.train --model "$MODEL" --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
     --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --angle-target "$ANGLE_TARGET" --hard-quality-weight "$HARD_QUALITY_WEIGHT" \
     --angle-background-weight "$ANGLE_BACKGROUND_WEIGHT" --width-background-weight "$WIDTH_BACKGROUND_WEIGHT" --quiet || say "training stopped early (exit $?)"
 say "training done"
 
-cp "$RUN/best.pt" "$OUT/cegrnet.pt"
+cp "$RUN/best.pt" "$OUT/$MODEL.pt"
 cp "$RUN/metrics.json" "$RUN/training_curves.png" "$RUN/MODEL_CARD.md" "$OUT/" 2>/dev/null || true
 for split in image object; do
   "$PYTHON" -m perception.evaluate --weights "$RUN/best.pt" --data "$DATA" --split "$split" --quiet \
