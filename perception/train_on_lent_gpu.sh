@@ -6,8 +6,9 @@
 #   bash perception/train_on_lent_gpu.sh                     # on the lent machine (see the README)
 #   DEVICE=cpu DATA=data/cell_tune BUDGET_S=300 OUT=/tmp/out bash perception/train_on_lent_gpu.sh  # dry run
 #
-# Settings (environment): MODEL (cegrnet; or grconvnet, cegrnet_noexchange), DEVICE (cuda), SCENES (2000), DATA_SEED (0), DATA (made when it holds no
-# dataset_card.json), SEED (0), BUDGET_S (540: the whole script, inside the tool's 600 s per command),
+# Settings (environment): MODEL (cegrnet; or grconvnet, cegrnet_noexchange), DEVICE (cuda), SCENES (2000),
+# DATA_SEED (0), DATA (made when it holds no dataset_card.json), SEED (0), BUDGET_S (540: the whole script,
+# inside the tool's 600 s per command),
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see
 # docs/grasp_networks_history.md), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
 # see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
