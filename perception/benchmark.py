@@ -1,11 +1,13 @@
-"""Inference benchmark of the grasp networks at 224x224, batch 1: fp32 eager against the fast path.
+"""Inference benchmark of the grasp networks at 224x224, batch 1: fp32 eager against the fast path and the FFT form.
 
     python -m perception.benchmark --weights perception/weights/cegrnet.pt perception/weights/grconvnet.pt \
         --data data/cell2000
 
-For each weights file: median and p90 ms of one forward pass in fp32 and on the fast path (bf16 autocast
-+ channels_last), and, on --images test images (the image-wise test part of --data), how far the top
-grasp decoded on the fast path lies from the fp32 one (centre px, angle deg, same class). Without
+For each weights file: median and p90 ms of one forward pass in fp32 eager, in fp32 with the 9x9 layers
+computed by FFT (`perception.fft_convolution`, what precision "auto" runs on a CPU without bf16) and on the
+fast path (bf16 autocast + channels_last; also with the FFT layers where bf16 runs in hardware), and, on
+--images test images (the image-wise test part of --data), how far the top grasp decoded by each lies from
+the fp32 eager one (centre px, angle deg, same class). Without
 --data, random inputs are timed and the agreement check is skipped.
 
 To tell the CPU's limit from the network's: the GFLOP of one pass (`perception.model_flops`), the rate
@@ -45,6 +47,9 @@ from perception.weights_io import load_weights
 #: Agreement the issue asks for between the fast path and fp32 on the top grasp.
 MAX_CENTRE_PX = 2.0
 MAX_ANGLE_DEG = 5.0
+
+#: JSON key of each setting's top-grasp agreement with fp32 eager.
+AGREEMENT_KEYS = {"fast": "agreement", "fp32_fft": "agreement_fft", "fast_fft": "agreement_fast_fft"}
 
 #: Side of the square matmul that measures the CPU's arithmetic rate.
 MATMUL_SIZE = 2048
@@ -166,29 +171,43 @@ def main(argv: list[str] | None = None) -> int:
     print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {rate_text(matmul['fp32'])} GFLOP/s, bf16 "
           f"{rate_text(matmul['bf16'])} GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
     progress = not args.quiet
+    # (JSON key, precision, convolution): fp32 eager is the reference; the FFT form of the 9x9 layers
+    # (`perception.fft_convolution`) in fp32, and on the fast path where bf16 runs in hardware.
+    settings = [("fp32", "fp32", "direct"), ("fp32_fft", "fp32", "fft"), ("fast", "fast", "direct")]
+    if native:
+        settings.append(("fast_fft", "fast", "fft"))
     results = []
     for path, model, config in models:
         gflop = sum(convolution_flops(model, tuple(inputs[0].shape)).values()) / 1e9
         entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul,
                  "matmul_size": {"fp32": MATMUL_SIZE, "bf16": bf16_size}, "bf16_in_hardware": native}
         nets = {}
-        for precision in ("fp32", "fast"):
-            nets[precision] = GraspNetwork(copy.deepcopy(model), config, precision=precision)
-            entry[precision] = time_forward(nets[precision], inputs, repeats[precision],
-                                            desc=f"{path.name} {precision}", progress=progress)
-            entry[precision]["gflops"] = gflop / entry[precision]["ms_median"] * 1e3
+        for key, precision, convolution in settings:
+            nets[key] = GraspNetwork(copy.deepcopy(model), config, precision=precision, convolution=convolution)
+            entry[key] = time_forward(nets[key], inputs, repeats[precision], desc=f"{path.name} {key}",
+                                      progress=progress)
+            entry[key]["gflops"] = gflop / entry[key]["ms_median"] * 1e3
         line = (f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass): fp32 {entry['fp32']['ms_median']:.1f} ms "
-                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fast path {entry['fast']['ms_median']:.1f} ms median "
-                f"(p90 {entry['fast']['ms_p90']:.1f}; {entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate "
-                f"{gflop / matmul['bf16'] * 1e3:.1f} ms)")
+                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fp32 with FFT 9x9 layers "
+                f"{entry['fp32_fft']['ms_median']:.1f} ms (p90 {entry['fp32_fft']['ms_p90']:.1f}), fast path "
+                f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f}; "
+                f"{entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate {gflop / matmul['bf16'] * 1e3:.1f} ms)")
+        if "fast_fft" in entry:
+            line += f", fast path with FFT 9x9 layers {entry['fast_fft']['ms_median']:.1f} ms"
         if args.data is not None:
-            entry["agreement"] = agreement(
-                top_grasps(nets["fast"], inputs, desc=f"{path.name} top grasp, fast", progress=progress),
-                top_grasps(nets["fp32"], inputs, desc=f"{path.name} top grasp, fp32", progress=progress))
-            a = entry["agreement"]
-            line += (f"; top grasp fast vs fp32 on {a['images']} test images: {a['within_2px_5deg']} within 2 px and "
-                     f"5 deg, max {a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg, same class "
-                     f"{a['same_class']}/{a['compared']}")
+            reference = top_grasps(nets["fp32"], inputs, desc=f"{path.name} top grasp, fp32", progress=progress)
+            for key in nets:
+                if key != "fp32":
+                    entry[AGREEMENT_KEYS[key]] = agreement(
+                        top_grasps(nets[key], inputs, desc=f"{path.name} top grasp, {key}", progress=progress),
+                        reference)
+            for key, what in (("agreement", "fast"), ("agreement_fft", "fp32 with FFT"),
+                              ("agreement_fast_fft", "fast with FFT")):
+                if key in entry:
+                    a = entry[key]
+                    line += (f"; top grasp {what} vs fp32 on {a['images']} test images: {a['within_2px_5deg']} within "
+                             f"2 px and 5 deg, max {a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg, same "
+                             f"class {a['same_class']}/{a['compared']}")
         print(line)
         results.append(entry)
     if args.json is not None:

@@ -7,7 +7,9 @@ Measures, on this machine:
     loader:  ms to build one augmented training item (`GraspDataset`, train=True) in this process, the work
              each --workers process of `perception.train` does;
     step:    seconds of one optimiser step (forward, Eq. 9 loss, backward, Adam) on a batch of real items,
-             for each precision the device offers (fp32, and the fast path where bf16 runs natively);
+             for each precision the device offers (fp32, and the fast path where bf16 runs natively), with
+             the 9x9 layers by direct convolution and by FFT (`perception.train --convolution`);
+             The JSON holds the direct steps under "precisions" and the FFT ones under "fft_convolution".
     run:     --steps x max(step, batch x loader / workers): the wall time of a training run when the
              loaders keep up or not (an estimate from the two measured rates; it leaves out validation and
              that loader processes and the step may share the same cores).
@@ -45,10 +47,11 @@ def time_loader(dataset: GraspDataset, items: int) -> dict:
     return {"ms_median": float(np.median(times)), "ms_mean": float(np.mean(times)), "items": items}
 
 
-def time_steps(model_name: str, batch: dict, precision: str, device: torch.device, steps: int) -> dict:
+def time_steps(model_name: str, batch: dict, precision: str, device: torch.device, steps: int,
+               convolution: str = "direct") -> dict:
     """Seconds per optimiser step on `batch` (after one warm-up step), for a freshly built model."""
     torch.manual_seed(0)
-    model = fast_path.prepare_model(build_model(ModelConfig(name=model_name)).to(device)).train()
+    model = fast_path.prepare_model(build_model(ModelConfig(name=model_name)).to(device), convolution).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     sparsity = getattr(model, "sparsity_penalty", None)
     x = fast_path.prepare_input(batch["input"].to(device))
@@ -113,16 +116,17 @@ def main(argv: list[str] | None = None) -> int:
           f"{loader['items']} items, one process)")
     batch = collate_grasp_batch([dataset[i] for i in range(args.batch_size)])
     result = {"model": args.model, "device": str(device), "threads": torch.get_num_threads(),
-              "batch_size": args.batch_size, "loader": loader, "precisions": {}}
+              "batch_size": args.batch_size, "loader": loader, "precisions": {}, "fft_convolution": {}}
     loader_s_per_batch = args.batch_size * loader["ms_mean"] / 1e3 / args.workers
-    for precision in ("fp32", "fast") if native else ("fp32",):
-        step = time_steps(args.model, batch, precision, device, args.repeats)
+    settings = [(p, c) for p in (("fp32", "fast") if native else ("fp32",)) for c in ("direct", "fft")]
+    for precision, convolution in settings:
+        step = time_steps(args.model, batch, precision, device, args.repeats, convolution)
         run_s = args.steps * max(step["s_median"], loader_s_per_batch)
         bound = "the step" if step["s_median"] >= loader_s_per_batch else "data loading"
         step["estimated_run_min"] = run_s / 60
         step["bound_by"] = bound
-        result["precisions"][precision] = step
-        print(f"{precision}: {step['s_median']:.2f} s per step of {args.batch_size} median; {args.steps} steps "
+        result["precisions" if convolution == "direct" else "fft_convolution"][precision] = step
+        print(f"{precision}, {convolution} convolution: {step['s_median']:.2f} s per step of {args.batch_size} median; {args.steps} steps "
               f"with {args.workers} loader process(es): about {run_s / 60:.0f} min, bound by {bound}")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

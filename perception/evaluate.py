@@ -49,6 +49,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
     p.add_argument("--json", type=Path, default=None, help="write the results here")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
+    p.add_argument("--convolution", choices=fast_path.CONVOLUTIONS, default="auto",
+                   help="the 9x9 layers by direct convolution or by FFT (perception.fft_convolution; the same fp32 "
+                        "result up to rounding); default auto: FFT in fp32, direct on the bf16 fast path")
     p.add_argument("--views", type=int, choices=(1, 2, 4, 8), default=1,
                    help="test-time views averaged per image (default: 1, a single pass; see perception.test_time_views)")
     p.add_argument("--ranking", choices=RANKINGS, default=DEFAULT_RANKING,
@@ -75,7 +78,7 @@ def split_images(args: argparse.Namespace):
 
 
 def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace) -> dict:
-    net = GraspNetwork.load(path, precision=args.precision, views=args.views)
+    net = GraspNetwork.load(path, precision=args.precision, views=args.views, convolution=args.convolution)
     scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}", ranking=args.ranking)
     timing = time_inference(net, dataset, images=args.timing_images)
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
@@ -95,7 +98,7 @@ def table(entries: list[dict]) -> str:
         rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), e["ranking"], str(e["images"]),
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
-                     f"{e['ms_median']:.1f}", e["precision"]))
+                     f"{e['ms_median']:.1f}", e["precision"] + (" (FFT)" if e.get("convolution") == "fft" else "")))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))

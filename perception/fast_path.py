@@ -19,6 +19,9 @@ import torch
 
 PRECISIONS = ("auto", "fast", "fp32")
 DEVICES = ("cpu", "cuda", "auto")
+#: How the large-kernel layers are computed: "direct" convolution, "fft" (`perception.fft_convolution`, the
+#: same fp32 result with far less arithmetic), or "auto" (fft in fp32, direct on the bf16 fast path).
+CONVOLUTIONS = ("auto", "direct", "fft")
 
 
 #: /proc/cpuinfo flags of CPUs that run bfloat16 arithmetic in hardware (x86: AVX-512 bf16, AMX; Arm: BF16).
@@ -85,13 +88,33 @@ def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str
     return precision
 
 
-def prepare_model(model: torch.nn.Module) -> torch.nn.Module:
-    """The model in channels_last memory format, for either precision (weights stay fp32).
+def resolve_convolution(convolution: str, precision: str) -> str:
+    """"direct" or "fft" for a requested convolution mode, given the resolved precision ("fast" or "fp32").
+
+    "auto" picks fft in fp32. On the bf16 fast path it picks direct: the FFT layers compute in fp32, and
+    whether they beat a bf16 convolution in hardware has not been measured.
+    """
+    if convolution not in CONVOLUTIONS:
+        raise ValueError(f"convolution must be one of {', '.join(CONVOLUTIONS)}, got {convolution!r}")
+    if convolution == "auto":
+        return "fft" if precision == "fp32" else "direct"
+    return convolution
+
+
+def prepare_model(model: torch.nn.Module, convolution: str = "direct") -> torch.nn.Module:
+    """The model in channels_last memory format, for either precision (weights stay fp32), with its
+    large-kernel layers computed by FFT when `convolution` is "fft" (`perception.fft_convolution`) and by the
+    direct convolution when it is "direct" (layers switched to FFT before are switched back). In place.
 
     channels_last speeds up fp32 too: on an AVX-512 CPU without bf16, CE-GR-NET took 268 ms instead of
     364 ms (`python -m perception.benchmark`) and the detector's network 33.8 ms instead of 43.5 ms
     (batch 1, 2 threads, 2026-12-18).
     """
+    if convolution not in ("direct", "fft"):
+        raise ValueError(f"convolution must be 'direct' or 'fft' here (resolve 'auto' first), got {convolution!r}")
+    from perception.fft_convolution import use_fft_convolution
+
+    use_fft_convolution(model, enabled=convolution == "fft")
     return model.to(memory_format=torch.channels_last)
 
 

@@ -83,22 +83,25 @@ class GraspNetwork:
     `device` is where the model already is or is moved to (the CPU unless a training run on a GPU
     validates with it); inputs go there and the maps come back to the CPU as numpy. `views` (1, 2, 4 or 8)
     averages the maps over that many turned and mirrored copies of each input (`perception.test_time_views`;
-    1, the default, is the single pass of the paper; n views cost n passes).
+    1, the default, is the single pass of the paper; n views cost n passes). `convolution` ("auto", "direct"
+    or "fft", `fast_path.CONVOLUTIONS`) is how the large-kernel layers are computed; "auto" takes FFT in fp32.
+    The model is changed in place (channels_last, and its FFT layers).
     """
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto",
-                 device: torch.device | str = "cpu", views: int = 1):
+                 device: torch.device | str = "cpu", views: int = 1, convolution: str = "auto"):
         self.config = config
         self.views = views_for(views)
         self.device = fast_path.resolve_device(device)
         self.precision = fast_path.resolve_precision(precision, self.device)
-        self.model = fast_path.prepare_model(model.eval().to(self.device))
+        self.convolution = fast_path.resolve_convolution(convolution, self.precision)
+        self.model = fast_path.prepare_model(model.eval().to(self.device), self.convolution)
 
     @classmethod
     def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None,
-             views: int = 1) -> "GraspNetwork":
+             views: int = 1, convolution: str = "auto") -> "GraspNetwork":
         model, config, _ = load_weights(path, expect=expect)
-        return cls(model, config, precision=precision, views=views)
+        return cls(model, config, precision=precision, views=views, convolution=convolution)
 
     @torch.inference_mode()
     def forward(self, x: torch.Tensor) -> dict[str, np.ndarray]:

@@ -90,6 +90,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--val-images", type=int, default=None, help="score at most N validation images (default: all)")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
+    p.add_argument("--convolution", choices=("direct", "fft"), default="direct",
+                   help="the 9x9 layers by direct convolution (default, the arithmetic of the shipped weights' runs) "
+                        "or by FFT (perception.fft_convolution: the same fp32 result up to rounding, fewer FLOPs)")
     p.add_argument("--sparsity", type=float, default=LossWeights().sparsity,
                    help="L1 weight on the own-half BatchNorm gammas (CE-GR-NET only; default: %(default)s)")
     p.add_argument("--class-weight", type=float, default=LossWeights().class_,
@@ -401,7 +404,7 @@ def train(args: argparse.Namespace) -> dict:
             raise PerceptionError(f"--init: {args.init} holds a {init.get('config', {}).get('name')!r} network, "
                                   f"not --model {args.model}")
         load_state_into(model, init["state_dict"], source=str(args.init))
-    model = fast_path.prepare_model(model.to(device))
+    model = fast_path.prepare_model(model.to(device), args.convolution)
     optimizer = torch.optim.Adam(trainable_parameters(model, args.train_only), lr=args.lr)
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
                           hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction,
@@ -437,7 +440,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "angle_target": args.angle_target,
                                            "train_only": args.train_only,
                                            "ema_decay": args.ema_decay,
-                                           "bn_images": args.bn_images, "keep": args.keep,
+                                           "bn_images": args.bn_images, "keep": args.keep, "convolution": args.convolution,
                                            "init": str(args.init) if args.init is not None else None,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
@@ -460,7 +463,7 @@ def train(args: argparse.Namespace) -> dict:
             reestimate_batchnorm(kept, (batch["input"] for batch in loader), precision=precision, device=device)
 
         def score(network: torch.nn.Module) -> dict:
-            net = GraspNetwork(network, config, precision=precision, device=device)
+            net = GraspNetwork(network, config, precision=precision, device=device, convolution=args.convolution)
             return evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
         result = score(kept)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],
@@ -533,7 +536,7 @@ def train(args: argparse.Namespace) -> dict:
         "val_data": [str(v) for v in args.val_data], "validation_images": len(val_ds),
         "seed": args.seed, "steps": state["step"], "batch_size": args.batch_size, "lr": args.lr,
         "epochs": state["step"] / steps_per_epoch, "training_images": len(train_ds), "precision": precision, "sparsity": args.sparsity,
-        "ema_decay": args.ema_decay, "bn_images": args.bn_images, "keep": args.keep,
+        "ema_decay": args.ema_decay, "bn_images": args.bn_images, "keep": args.keep, "convolution": args.convolution,
         "loss_weights": weights.to_dict(), "wall_seconds": state["wall_seconds"],
         "machine": machine_description(device), "date": time.strftime("%Y-%m-%d"),
         "best": state["best"], "exchange": (state["best"] or {}).get("exchange"),

@@ -538,6 +538,7 @@ def test_the_training_benchmark_times_loading_and_a_step_and_estimates_a_run(tin
     fp32 = result["precisions"]["fp32"]
     per_step_s = max(fp32["s_median"], 2 * result["loader"]["ms_mean"] / 1e3)
     assert fp32["estimated_run_min"] == pytest.approx(100 * per_step_s / 60)
+    assert result["fft_convolution"]["fp32"]["s_median"] > 0
     assert "s per step of 2" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         benchmark_training.main(["--data", str(tiny_dataset), "--device", "tpu"])
