@@ -2,7 +2,8 @@
 less arithmetic.
 
 The grasp networks' last layer is a 9x9 transposed convolution, 32 to 32 channels, at the full 224x224
-resolution: 8.3 of CE-GR-NET's 23.0 GFLOP per pass. Done as a product of spectra, it costs about 0.5 GFLOP.
+resolution: 8.3 of CE-GR-NET's 23.0 GFLOP per pass (their 9x9 stems, with 1 to 4 input channels, stay direct:
+see `MIN_IN_CHANNELS`). Done as a product of spectra, it takes a small fraction of that arithmetic.
 The input is cut into overlapping tiles of `TILE_PX` pixels (overlap-save); each tile's 2-D real FFT is
 multiplied by the kernel's spectrum, channel by channel, as one batched matmul per frequency, and the inverse
 FFT gives `TILE_PX - k + 1` valid output pixels per side. The result differs from the direct one by float
@@ -23,6 +24,11 @@ TILE_PX = 64
 
 #: Smallest kernel side switched to FFT by default: below it the direct convolution is cheap enough.
 MIN_KERNEL_PX = 7
+
+#: Fewest input channels switched to FFT by default. With few of them the direct cost (C_in C_out k^2 per
+#: pixel) is small against the C_out inverse FFTs: the networks' 9x9 stems (1, 3 or 4 channels in) took longer
+#: by FFT (CE-GR-NET 362.7 against 344.4 ms a pass with the last layer alone by FFT, on a 2-core AVX2 CPU).
+MIN_IN_CHANNELS = 16
 
 
 def kernel_spectrum(kernel: torch.Tensor, tile_px: int = TILE_PX) -> torch.Tensor:
@@ -111,21 +117,23 @@ class FFTConvTranspose2d(nn.ConvTranspose2d, _CachedSpectrum):
             return y if self.bias is None else y + self.bias.float().view(1, -1, 1, 1)
 
 
-def fft_eligible(module: nn.Module, min_kernel_px: int = MIN_KERNEL_PX) -> bool:
-    """True for a Conv2d or ConvTranspose2d that `use_fft_convolution` computes exactly: stride 1, no dilation,
-    one group, zero padding (symmetric, not over k - 1), a square kernel of at least `min_kernel_px`."""
+def fft_eligible(module: nn.Module, min_kernel_px: int = MIN_KERNEL_PX, min_in_channels: int = MIN_IN_CHANNELS) -> bool:
+    """True for a Conv2d or ConvTranspose2d that `use_fft_convolution` computes exactly (stride 1, no dilation,
+    one group, zero padding, symmetric and not over k - 1) and that gains from it: a square kernel of at least
+    `min_kernel_px` and at least `min_in_channels` input channels."""
     if not isinstance(module, (nn.Conv2d, nn.ConvTranspose2d)) or isinstance(module, (FFTConv2d, FFTConvTranspose2d)):
         return False
     k = module.kernel_size
     padding = module.padding
     if isinstance(padding, str) or len(set(padding)) != 1 or padding[0] > k[0] - 1:
         return False
-    return (k[0] == k[1] >= min_kernel_px and module.stride == (1, 1) and module.dilation == (1, 1)
+    return (k[0] == k[1] >= min_kernel_px and module.in_channels >= min_in_channels and module.stride == (1, 1) and module.dilation == (1, 1)
             and module.groups == 1 and module.padding_mode == "zeros"
             and (isinstance(module, nn.Conv2d) or module.output_padding == (0, 0)))
 
 
-def use_fft_convolution(model: nn.Module, enabled: bool = True, min_kernel_px: int = MIN_KERNEL_PX) -> list[str]:
+def use_fft_convolution(model: nn.Module, enabled: bool = True, min_kernel_px: int = MIN_KERNEL_PX,
+                        min_in_channels: int = MIN_IN_CHANNELS) -> list[str]:
     """Switch every eligible convolution of `model` (see `fft_eligible`) to its FFT form, in place, or with
     `enabled=False` every FFT layer back to the direct convolution.
 
@@ -134,7 +142,7 @@ def use_fft_convolution(model: nn.Module, enabled: bool = True, min_kernel_px: i
     """
     switched = []
     for name, module in model.named_modules():
-        if enabled and fft_eligible(module, min_kernel_px):
+        if enabled and fft_eligible(module, min_kernel_px, min_in_channels):
             module.__class__ = FFTConv2d if isinstance(module, nn.Conv2d) else FFTConvTranspose2d
         elif not enabled and isinstance(module, (FFTConv2d, FFTConvTranspose2d)):
             module.__class__ = nn.Conv2d if isinstance(module, FFTConv2d) else nn.ConvTranspose2d

@@ -14,10 +14,10 @@ from perception.models import ModelConfig, build_model
 #: (layer, input shape): the grasp networks' 9x9 layers, and odd sizes, even kernels and padding beyond k/2.
 LAYERS = [
     (lambda: nn.ConvTranspose2d(32, 32, 9, 1, 4), (2, 32, 64, 64)),
-    (lambda: nn.Conv2d(3, 32, 9, 1, 4, bias=False), (1, 3, 70, 58)),
-    (lambda: nn.Conv2d(5, 7, 7, 1, 2), (2, 5, 50, 37)),
-    (lambda: nn.ConvTranspose2d(4, 6, 8, 1, 0), (1, 4, 33, 61)),
-    (lambda: nn.Conv2d(4, 6, 8, 1, 7), (1, 4, 20, 21)),
+    (lambda: nn.Conv2d(16, 32, 9, 1, 4, bias=False), (1, 16, 70, 58)),
+    (lambda: nn.Conv2d(16, 7, 7, 1, 2), (2, 16, 50, 37)),
+    (lambda: nn.ConvTranspose2d(20, 6, 8, 1, 0), (1, 20, 33, 61)),
+    (lambda: nn.Conv2d(16, 6, 8, 1, 7), (1, 16, 20, 21)),
 ]
 
 
@@ -61,19 +61,23 @@ def test_a_changed_kernel_is_not_served_from_the_inference_cache():
 
 
 def test_only_stride_one_square_large_kernels_are_switched_and_the_switch_goes_back():
-    assert fft_eligible(nn.Conv2d(3, 8, 9, padding=4))
-    assert not fft_eligible(nn.Conv2d(3, 8, 3, padding=1))  # small kernel: direct
-    assert not fft_eligible(nn.Conv2d(3, 8, 9, stride=2, padding=4))
-    assert not fft_eligible(nn.Conv2d(4, 8, 9, padding=4, groups=2))
-    assert not fft_eligible(nn.Conv2d(3, 8, 9, padding=4, dilation=2))
-    assert not fft_eligible(nn.Conv2d(3, 8, 9, padding=4, padding_mode="reflect"))
-    assert not fft_eligible(nn.Conv2d(3, 8, (9, 7), padding=4))
-    assert not fft_eligible(nn.ConvTranspose2d(8, 8, 9, stride=2, padding=4, output_padding=1))
+    assert fft_eligible(nn.Conv2d(32, 8, 9, padding=4))
+    assert not fft_eligible(nn.Conv2d(3, 8, 9, padding=4))  # few input channels: direct (MIN_IN_CHANNELS)
+    assert fft_eligible(nn.Conv2d(3, 8, 9, padding=4), min_in_channels=1)
+    assert not fft_eligible(nn.Conv2d(32, 8, 3, padding=1))  # small kernel: direct
+    assert not fft_eligible(nn.Conv2d(32, 8, 9, stride=2, padding=4))
+    assert not fft_eligible(nn.Conv2d(32, 8, 9, padding=4, groups=2))
+    assert not fft_eligible(nn.Conv2d(32, 8, 9, padding=4, dilation=2))
+    assert not fft_eligible(nn.Conv2d(32, 8, 9, padding=4, padding_mode="reflect"))
+    assert not fft_eligible(nn.Conv2d(32, 8, (9, 7), padding=4))
+    assert not fft_eligible(nn.ConvTranspose2d(32, 8, 9, stride=2, padding=4, output_padding=1))
 
     model = build_model(ModelConfig("cegrnet"))
     keys = list(model.state_dict())
-    switched = use_fft_convolution(model)
-    assert switched == ["rgb_stem.0", "depth_stem.0", "decoder.up.6"]
+    assert use_fft_convolution(model) == ["decoder.up.6"]  # the stems have 3 and 1 input channels
+    switched = use_fft_convolution(model, min_in_channels=1)
+    assert switched == ["rgb_stem.0", "depth_stem.0"]  # decoder.up.6 is switched already
+    switched = ["rgb_stem.0", "depth_stem.0", "decoder.up.6"]
     assert isinstance(model.decoder.up[6], FFTConvTranspose2d) and isinstance(model.rgb_stem[0], FFTConv2d)
     assert list(model.state_dict()) == keys  # weights save and load as before
     assert use_fft_convolution(model, enabled=False) == switched
