@@ -3,7 +3,7 @@
     python -m perception.benchmark --weights perception/weights/cegrnet.pt perception/weights/grconvnet.pt \
         --data data/cell2000
 
-For each weights file: median and p90 ms of one forward pass in fp32 eager, in fp32 with the 9x9 layers
+For each weights file: median and p90 ms of one forward pass in fp32 eager, in fp32 with the last 9x9 layer
 computed by FFT (`perception.fft_convolution`, what precision "auto" runs on a CPU without bf16) and on the
 fast path (bf16 autocast + channels_last; also with the FFT layers where bf16 runs in hardware), and, on
 --images test images (the image-wise test part of --data), how far the top grasp decoded by each lies from
@@ -171,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {rate_text(matmul['fp32'])} GFLOP/s, bf16 "
           f"{rate_text(matmul['bf16'])} GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
     progress = not args.quiet
-    # (JSON key, precision, convolution): fp32 eager is the reference; the FFT form of the 9x9 layers
+    # (JSON key, precision, convolution): fp32 eager is the reference; the FFT form of the large-kernel layers
     # (`perception.fft_convolution`) in fp32, and on the fast path where bf16 runs in hardware.
     settings = [("fp32", "fp32", "direct"), ("fp32_fft", "fp32", "fft"), ("fast", "fast", "direct")]
     if native:
@@ -188,12 +188,12 @@ def main(argv: list[str] | None = None) -> int:
                                       progress=progress)
             entry[key]["gflops"] = gflop / entry[key]["ms_median"] * 1e3
         line = (f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass): fp32 {entry['fp32']['ms_median']:.1f} ms "
-                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fp32 with FFT 9x9 layers "
+                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fp32 with the last layer by FFT "
                 f"{entry['fp32_fft']['ms_median']:.1f} ms (p90 {entry['fp32_fft']['ms_p90']:.1f}), fast path "
                 f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f}; "
                 f"{entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate {gflop / matmul['bf16'] * 1e3:.1f} ms)")
         if "fast_fft" in entry:
-            line += f", fast path with FFT 9x9 layers {entry['fast_fft']['ms_median']:.1f} ms"
+            line += f", fast path with the last layer by FFT {entry['fast_fft']['ms_median']:.1f} ms"
         if args.data is not None:
             reference = top_grasps(nets["fp32"], inputs, desc=f"{path.name} top grasp, fp32", progress=progress)
             for key in nets:

@@ -8,7 +8,7 @@ Measures, on this machine:
              each --workers process of `perception.train` does;
     step:    seconds of one optimiser step (forward, Eq. 9 loss, backward, Adam) on a batch of real items,
              for each precision the device offers (fp32, and the fast path where bf16 runs natively), with
-             the 9x9 layers by direct convolution and by FFT (`perception.train --convolution`);
+             the last 9x9 layer by direct convolution and by FFT (`perception.train --convolution`);
              The JSON holds the direct steps under "precisions" and the FFT ones under "fft_convolution".
     run:     --steps x max(step, batch x loader / workers): the wall time of a training run when the
              loaders keep up or not (an estimate from the two measured rates; it leaves out validation and

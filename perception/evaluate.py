@@ -50,7 +50,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--json", type=Path, default=None, help="write the results here")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
     p.add_argument("--convolution", choices=fast_path.CONVOLUTIONS, default="auto",
-                   help="the 9x9 layers by direct convolution or by FFT (perception.fft_convolution; the same fp32 "
+                   help="the last 9x9 layer by direct convolution or by FFT (perception.fft_convolution; the same fp32 "
                         "result up to rounding); default auto: FFT in fp32, direct on the bf16 fast path")
     p.add_argument("--views", type=int, choices=(1, 2, 4, 8), default=1,
                    help="test-time views averaged per image (default: 1, a single pass; see perception.test_time_views)")

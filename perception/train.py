@@ -91,7 +91,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
     p.add_argument("--convolution", choices=("direct", "fft"), default="direct",
-                   help="the 9x9 layers by direct convolution (default, the arithmetic of the shipped weights' runs) "
+                   help="the last 9x9 layer by direct convolution (default, the arithmetic of the shipped weights' runs) "
                         "or by FFT (perception.fft_convolution: the same fp32 result up to rounding, fewer FLOPs)")
     p.add_argument("--sparsity", type=float, default=LossWeights().sparsity,
                    help="L1 weight on the own-half BatchNorm gammas (CE-GR-NET only; default: %(default)s)")
