@@ -17,10 +17,12 @@ from pathlib import Path
 
 import torch
 
+from perception.fft_convolution import use_fft_convolution
+
 PRECISIONS = ("auto", "fast", "fp32")
 DEVICES = ("cpu", "cuda", "auto")
 #: How the large-kernel layers are computed: "direct" convolution, "fft" (`perception.fft_convolution`, the
-#: same fp32 result with far less arithmetic), or "auto" (fft in fp32, direct on the bf16 fast path).
+#: same fp32 result with far less arithmetic), or "auto" (fft in fp32 on the CPU, else direct).
 CONVOLUTIONS = ("auto", "direct", "fft")
 
 
@@ -88,16 +90,16 @@ def resolve_precision(precision: str, device: torch.device | str = "cpu") -> str
     return precision
 
 
-def resolve_convolution(convolution: str, precision: str) -> str:
+def resolve_convolution(convolution: str, precision: str, device: torch.device | str = "cpu") -> str:
     """"direct" or "fft" for a requested convolution mode, given the resolved precision ("fast" or "fp32").
 
-    "auto" picks fft in fp32. On the bf16 fast path it picks direct: the FFT layers compute in fp32, and
-    whether they beat a bf16 convolution in hardware has not been measured.
+    "auto" picks fft in fp32 on the CPU. On the bf16 fast path and on a GPU it picks direct: the FFT layers
+    compute in fp32, and whether they beat a bf16 convolution in hardware, or cuDNN, has not been measured.
     """
     if convolution not in CONVOLUTIONS:
         raise ValueError(f"convolution must be one of {', '.join(CONVOLUTIONS)}, got {convolution!r}")
     if convolution == "auto":
-        return "fft" if precision == "fp32" else "direct"
+        return "fft" if precision == "fp32" and torch.device(device).type == "cpu" else "direct"
     return convolution
 
 
@@ -112,8 +114,6 @@ def prepare_model(model: torch.nn.Module, convolution: str = "direct") -> torch.
     """
     if convolution not in ("direct", "fft"):
         raise ValueError(f"convolution must be 'direct' or 'fft' here (resolve 'auto' first), got {convolution!r}")
-    from perception.fft_convolution import use_fft_convolution
-
     use_fft_convolution(model, enabled=convolution == "fft")
     return model.to(memory_format=torch.channels_last)
 

@@ -84,7 +84,7 @@ class GraspNetwork:
     validates with it); inputs go there and the maps come back to the CPU as numpy. `views` (1, 2, 4 or 8)
     averages the maps over that many turned and mirrored copies of each input (`perception.test_time_views`;
     1, the default, is the single pass of the paper; n views cost n passes). `convolution` ("auto", "direct"
-    or "fft", `fast_path.CONVOLUTIONS`) is how the large-kernel layers are computed; "auto" takes FFT in fp32.
+    or "fft", `fast_path.CONVOLUTIONS`) is how the large-kernel layers are computed; "auto" takes FFT in fp32 on the CPU.
     The model is changed in place (channels_last, and its FFT layers).
     """
 
@@ -94,7 +94,7 @@ class GraspNetwork:
         self.views = views_for(views)
         self.device = fast_path.resolve_device(device)
         self.precision = fast_path.resolve_precision(precision, self.device)
-        self.convolution = fast_path.resolve_convolution(convolution, self.precision)
+        self.convolution = fast_path.resolve_convolution(convolution, self.precision, self.device)
         self.model = fast_path.prepare_model(model.eval().to(self.device), self.convolution)
 
     @classmethod

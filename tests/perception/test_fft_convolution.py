@@ -96,5 +96,6 @@ def test_the_grasp_network_takes_fft_in_fp32_by_default_with_the_same_maps():
     for name in a:
         assert abs(a[name] - b[name]).max() <= 1e-4 * max(1.0, abs(a[name]).max()), name
     assert fast_path.resolve_convolution("auto", "fast") == "direct"
+    assert fast_path.resolve_convolution("auto", "fp32", "cuda") == "direct"
     with pytest.raises(ValueError, match="convolution"):
         fast_path.resolve_convolution("winograd", "fp32")
