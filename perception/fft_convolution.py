@@ -74,47 +74,62 @@ def _as_real_block(k: torch.Tensor) -> torch.Tensor:
     return torch.stack([top, bottom], dim=-2).flatten(-3, -2)
 
 
-class _CachedSpectrum:
-    """The kernel spectrum, kept while the weight is unchanged and no gradient is needed (inference)."""
+class _FFTLayer:
+    """The forward pass shared by the FFT layers, with the kernel spectrum kept while the weight is unchanged
+    and no gradient is needed (inference). Subclasses give the true-convolution kernel and the padding."""
 
-    def spectrum(self, kernel: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    def _convolution_kernel(self) -> torch.Tensor:  # (C_in, C_out, k, k) in fp32
+        raise NotImplementedError
+
+    def _pad_before_px(self) -> int:
+        raise NotImplementedError
+
+    def _spectrum(self) -> torch.Tensor:
+        weight = self.weight
         if torch.is_grad_enabled() and weight.requires_grad:
-            return kernel_spectrum(kernel)
+            return kernel_spectrum(self._convolution_kernel())
         key = (weight.data_ptr(), weight._version, weight.device, TILE_PX)
         cached = getattr(self, "_spectrum_cache", None)
         if cached is None or cached[0] != key:
             with torch.no_grad():
-                cached = (key, kernel_spectrum(kernel).contiguous())
+                cached = (key, kernel_spectrum(self._convolution_kernel()).contiguous())
             self._spectrum_cache = cached
         return cached[1]
 
+    def _fft_forward(self, x: torch.Tensor) -> torch.Tensor:
+        k, pad = self.kernel_size[0], self._pad_before_px()
+        out_hw = (x.shape[2] + 2 * pad - k + 1, x.shape[3] + 2 * pad - k + 1)
+        with torch.autocast(x.device.type, enabled=False):
+            y = fft_convolve(x, self._spectrum(), k, pad, out_hw)
+            return y if self.bias is None else y + self.bias.float().view(1, -1, 1, 1)
 
-class FFTConv2d(nn.Conv2d, _CachedSpectrum):
+
+class FFTConv2d(_FFTLayer, nn.Conv2d):
     """nn.Conv2d (stride 1, square kernel, zero padding) computed by `fft_convolve`, always in fp32."""
 
+    def _convolution_kernel(self) -> torch.Tensor:
+        # Cross-correlation is convolution with the flipped kernel; (C_out, C_in) -> (C_in, C_out).
+        return self.weight.float().flip(2, 3).transpose(0, 1)
+
+    def _pad_before_px(self) -> int:
+        return self.padding[0]
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        k, p = self.kernel_size[0], self.padding[0]
-        h_out, w_out = x.shape[2] + 2 * p - k + 1, x.shape[3] + 2 * p - k + 1
-        with torch.autocast(x.device.type, enabled=False):
-            # Cross-correlation is convolution with the flipped kernel; (C_out, C_in) -> (C_in, C_out).
-            weight = self.weight.float()
-            spectrum = self.spectrum(weight.flip(2, 3).transpose(0, 1), self.weight)
-            y = fft_convolve(x, spectrum, k, p, (h_out, w_out))
-            return y if self.bias is None else y + self.bias.float().view(1, -1, 1, 1)
+        return self._fft_forward(x)
 
 
-class FFTConvTranspose2d(nn.ConvTranspose2d, _CachedSpectrum):
+class FFTConvTranspose2d(_FFTLayer, nn.ConvTranspose2d):
     """nn.ConvTranspose2d (stride 1, square kernel) computed by `fft_convolve`, always in fp32."""
 
+    def _convolution_kernel(self) -> torch.Tensor:
+        # y[i] = sum_u x[i + p - u] w[u]: a true convolution with the kernel as stored (C_in, C_out).
+        return self.weight.float()
+
+    def _pad_before_px(self) -> int:
+        return self.kernel_size[0] - 1 - self.padding[0]
+
     def forward(self, x: torch.Tensor, output_size=None) -> torch.Tensor:
-        k, p = self.kernel_size[0], self.padding[0]
-        h_out, w_out = x.shape[2] - 2 * p + k - 1, x.shape[3] - 2 * p + k - 1
-        with torch.autocast(x.device.type, enabled=False):
-            # y[i] = sum_u x[i + p - u] w[u]: a true convolution with the kernel as stored (C_in, C_out).
-            weight = self.weight.float()
-            spectrum = self.spectrum(weight, self.weight)
-            y = fft_convolve(x, spectrum, k, k - 1 - p, (h_out, w_out))
-            return y if self.bias is None else y + self.bias.float().view(1, -1, 1, 1)
+        return self._fft_forward(x)
 
 
 def fft_eligible(module: nn.Module, min_kernel_px: int = MIN_KERNEL_PX, min_in_channels: int = MIN_IN_CHANNELS) -> bool:
