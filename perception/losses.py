@@ -22,6 +22,14 @@ mean smooth L1 of the quality over the pixels of objects without labels (target 
 cell's instance masks; 0 when a batch has none). A peak there is a wrong top-1 grasp, and those pixels are
 a few per cent of the image, so in the all-pixel mean the belt, which is easy, outweighs them.
 
+Optional, off by default (not in Eq. 9): a top-1 term, `top1` times the per-image cross entropy of where the
+smoothed quality map peaks: the quality, smoothed as the decoder smooths it (Gaussian, sigma
+`grasp_decoding.QUALITY_SIGMA_PX`), divided by `top1_temperature`, is a softmax over the image's pixels, and
+the term is -log of its mass on the labelled pixels (target quality > 0, widened by `TOP1_MARGIN_PX`),
+averaged over the images that have a label. It is near 0 when the map's highest values all lie on labels, and about log(1 + n) when n wrong
+pixels match the best labelled one, so it acts on exactly the pixels that outrank the labels, wherever they
+are (objects without labels, the belt, the edge of a labelled object).
+
 Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
 those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
 covered by several labels (a box's short-side and long-side grasps), and the owner is an arbitrary one of
@@ -37,8 +45,14 @@ from dataclasses import asdict, dataclass
 import torch
 import torch.nn.functional as F
 
+from perception.grasp_decoding import QUALITY_SIGMA_PX
 from perception.grasp_maps import IGNORE_CLASS
 from perception.grasp_rectangle import BACKGROUND_CLASS
+
+#: How far (pixels, Chebyshev) around the labelled pixels the top-1 term counts a peak as on a label: a peak
+#: that close still matches its label's rectangle (IoU > 0.25), and the smoothed map's blob around a label is
+#: wider than the label's filled region.
+TOP1_MARGIN_PX = 2
 
 #: What the angle and width terms are measured against; see the module docstring.
 ANGLE_TARGETS = ("owner", "nearest")
@@ -60,6 +74,8 @@ class LossWeights:
     angle_background: float = 1.0   # weight of unlabelled pixels in the cos 2theta and sin 2theta terms (1: Eq. 9)
     width_background: float = 1.0   # weight of unlabelled pixels in the width term (1: Eq. 9)
     ungraspable_quality: float = 0.0  # weight of the ungraspable-object quality term (0: off, Eq. 9 as the paper)
+    top1: float = 0.0               # weight of the top-1 term (0: off, Eq. 9 as the paper)
+    top1_temperature: float = 0.05  # quality difference that the top-1 term's softmax weighs e times more
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -99,6 +115,9 @@ def grasp_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor
         parts["ungraspable_quality"] = masked_mean_loss(outputs["quality"].float().squeeze(1), targets["quality"],
                                                         targets["ungraspable"])
         total = total + weights.ungraspable_quality * parts["ungraspable_quality"]
+    if weights.top1 > 0:
+        parts["top1"] = top1_loss(outputs["quality"].float().squeeze(1), targets["quality"], weights.top1_temperature)
+        total = total + weights.top1 * parts["top1"]
     if sparsity_penalty is not None:
         parts["sparsity"] = sparsity_penalty
         total = total + weights.sparsity * sparsity_penalty
@@ -118,6 +137,39 @@ def masked_mean_loss(prediction: torch.Tensor, target: torch.Tensor, mask: torch
     """Mean smooth L1 over the pixels where `mask` (same shape, 0/1) is 1; 0 when there is none."""
     per_pixel = F.smooth_l1_loss(prediction, target, reduction="none")
     return (per_pixel * mask).sum() / mask.sum().clamp(min=1.0)
+
+
+def top1_loss(prediction: torch.Tensor, target: torch.Tensor, temperature: float,
+              sigma_px: float = QUALITY_SIGMA_PX) -> torch.Tensor:
+    """-log of the softmax(smoothed `prediction` / `temperature`) mass on the pixels within `TOP1_MARGIN_PX`
+    (Chebyshev) of those where `target` > 0, the
+    mean over the images that have such pixels (0 when none has); (B, S, S) quality maps, smoothed by a
+    Gaussian of `sigma_px` pixels (0: not smoothed)."""
+    if not temperature > 0:
+        raise ValueError(f"temperature must be > 0, got {temperature}")
+    if sigma_px > 0:
+        prediction = gaussian_smooth(prediction, sigma_px)
+    labelled = F.max_pool2d((target > 0).float()[:, None], 2 * TOP1_MARGIN_PX + 1, stride=1,
+                            padding=TOP1_MARGIN_PX)[:, 0].flatten(1) > 0
+    has_label = labelled.any(dim=1)
+    if not bool(has_label.any()):
+        return prediction.sum() * 0.0
+    logits = prediction.flatten(1)[has_label] / temperature
+    labelled = labelled[has_label]
+    on_labels = logits.masked_fill(~labelled, float("-inf")).logsumexp(dim=1)
+    return (logits.logsumexp(dim=1) - on_labels).mean()
+
+
+def gaussian_smooth(maps: torch.Tensor, sigma_px: float) -> torch.Tensor:
+    """(B, S, S) maps smoothed by a separable Gaussian of `sigma_px` pixels, radius 4 sigma, edges mirrored about
+    the border pixel (`scipy.ndimage.gaussian_filter` with mode="mirror")."""
+    radius = max(1, int(4.0 * sigma_px + 0.5))
+    x = torch.arange(-radius, radius + 1, dtype=maps.dtype, device=maps.device)
+    kernel = torch.exp(-0.5 * (x / sigma_px) ** 2)
+    kernel = kernel / kernel.sum()
+    out = F.pad(maps[:, None], (radius, radius, radius, radius), mode="reflect")
+    out = F.conv2d(out, kernel.view(1, 1, 1, -1))
+    return F.conv2d(out, kernel.view(1, 1, -1, 1))[:, 0]
 
 
 @torch.no_grad()

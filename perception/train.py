@@ -107,6 +107,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--ungraspable-weight", type=float, default=LossWeights().ungraspable_quality,
                    help="weight of an ungraspable-object quality term: the mean smooth L1 of the quality on the pixels "
                         "of objects without labels (cell datasets; see perception.losses; default: %(default)s, off)")
+    p.add_argument("--top1-weight", type=float, default=LossWeights().top1,
+                   help="weight of a top-1 term: per image, -log of the softmax mass of the smoothed quality map on the "
+                        "labelled pixels (see perception.losses; default: %(default)s, off)")
+    p.add_argument("--top1-temperature", type=float, default=LossWeights().top1_temperature,
+                   help="quality difference that the top-1 term's softmax weighs e times more (default: %(default)s)")
     p.add_argument("--angle-background-weight", type=float, default=LossWeights().angle_background,
                    help="weight of pixels outside every label in the cos 2theta and sin 2theta terms, in [0, 1] (0: "
                         "labelled pixels only; see perception.losses; default: %(default)s, the all-pixel mean of Eq. 9)")
@@ -167,6 +172,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--hard-quality-weight must be >= 0")
     if not args.ungraspable_weight >= 0:
         p.error("--ungraspable-weight must be >= 0")
+    if not args.top1_weight >= 0:
+        p.error("--top1-weight must be >= 0")
+    if not args.top1_temperature > 0:
+        p.error("--top1-temperature must be > 0")
     if not 0 < args.hard_quality_fraction <= 1:
         p.error("--hard-quality-fraction must be in (0, 1]")
     for name in ("angle_background_weight", "width_background_weight"):
@@ -220,7 +229,8 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
         ax_loss.plot(steps[k - 1:], smooth, lw=1.5, label=f"mean of {k}")
     ax_loss.set_yscale("log")
     ax_loss.set_xlabel("step")
-    added = [name for key, name in (("hard_quality", "hard-pixel"), ("ungraspable_quality", "ungraspable"))
+    added = [name for key, name in (("hard_quality", "hard-pixel"), ("ungraspable_quality", "ungraspable"),
+                                            ("top1", "top-1"))
              if history and key in history[-1]]
     ax_loss.set_ylabel("training loss (Eq. 9" + "".join(f" + {name}" for name in added) + (" terms)" if added else ")"))
     ax_loss.legend()
@@ -409,7 +419,8 @@ def train(args: argparse.Namespace) -> dict:
     weights = LossWeights(sparsity=args.sparsity, class_=args.class_weight, background_class=args.background_weight,
                           hard_quality=args.hard_quality_weight, hard_quality_fraction=args.hard_quality_fraction,
                           angle_background=args.angle_background_weight, width_background=args.width_background_weight,
-                          ungraspable_quality=args.ungraspable_weight)
+                          ungraspable_quality=args.ungraspable_weight, top1=args.top1_weight,
+                          top1_temperature=args.top1_temperature)
     steps_per_epoch = len(train_ds) // args.batch_size
     state = {"step": 0, "history": [], "validations": [], "best": None, "wall_seconds": 0.0}
     if args.resume:

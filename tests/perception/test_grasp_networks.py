@@ -22,7 +22,8 @@ from perception.grasp_evaluation import in_crop, score_image
 from perception.grasp_maps import IGNORE_CLASS, covering_label_maps, rectangles_to_maps, width_to_map
 from perception.grasp_network import GraspNetwork, median_depth_m
 from perception.grasp_rectangle import BACKGROUND_CLASS, NUM_CLASSES, GraspRectangle
-from perception.losses import LossWeights, grasp_loss, hard_pixel_loss, nearest_label_targets
+from perception.losses import (TOP1_MARGIN_PX, LossWeights, gaussian_smooth, grasp_loss, hard_pixel_loss,
+                               nearest_label_targets, top1_loss)
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.models.channel_exchange import SharedConvExchange, exchange_channels, exchange_masks
 from perception.weights_io import WeightsError, load_weights, save_weights
@@ -130,6 +131,47 @@ def test_the_hard_pixel_term_averages_only_the_worst_quality_pixels():
     on_total, on_parts = grasp_loss(outputs, targets, LossWeights(hard_quality=2.0, hard_quality_fraction=0.05))
     assert "hard_quality" not in off_parts and math.isclose(on_parts["hard_quality"], expected, rel_tol=1e-6)
     assert math.isclose(float(on_total - off_total), 2.0 * expected, rel_tol=1e-5)
+
+
+def test_the_top1_term_is_the_softmax_cross_entropy_of_the_peak_against_the_labels():
+    target = torch.zeros(3, 20, 20)
+    target[:, 5:8, 5:8] = 1.0                      # a label in images 0 and 1
+    target[2] = 0.0                                # image 2 has none: left out of the mean
+    prediction = torch.zeros(3, 20, 20)
+    prediction[0, 6, 6] = 0.3                      # image 0: the peak on the label
+    prediction[1, 6, 6] = 0.3
+    prediction[1, 15, 15] = 0.3                    # image 1: an equal peak far from it
+    prediction[2, 15, 15] = 5.0
+    loss = lambda p, t: float(top1_loss(p, t, 0.05, sigma_px=0.0))
+    labelled = (3 + 2 * TOP1_MARGIN_PX) ** 2       # the 3 x 3 label widened by the margin
+    on = labelled - 1 + math.exp(0.3 / 0.05)       # softmax masses (unnormalised) on and off the widened label
+    expected_0 = math.log((on + 400 - labelled) / on)
+    expected_1 = math.log((on + 400 - labelled - 1 + math.exp(0.3 / 0.05)) / on)
+    assert math.isclose(loss(prediction[:1], target[:1]), expected_0, rel_tol=1e-5)
+    assert math.isclose(loss(prediction, target), (expected_0 + expected_1) / 2, rel_tol=1e-5)
+    assert expected_1 > expected_0 + 0.3          # an equal wrong peak costs log(1 + share)
+    assert loss(prediction[2:], target[2:]) == 0.0
+    # The gradient lowers the wrong peak and raises the labelled one.
+    p = prediction[1:2].clone().requires_grad_()
+    top1_loss(p, target[1:2], 0.05).backward()
+    assert p.grad[0, 15, 15] > 0 > p.grad[0, 6, 6]
+    with pytest.raises(ValueError):
+        top1_loss(prediction, target, 0.0)
+    outputs = {"quality": prediction[:, None], "cos2": target[:, None], "sin2": target[:, None], "width": target[:, None],
+               "class_logits": torch.zeros(3, 14, 20, 20)}
+    targets = {"quality": target, "cos2": target, "sin2": target, "width": target,
+               "class_id": torch.zeros(3, 20, 20, dtype=torch.int64)}
+    off_total, off_parts = grasp_loss(outputs, targets)
+    on_total, on_parts = grasp_loss(outputs, targets, LossWeights(top1=0.5))
+    assert "top1" not in off_parts and on_parts["top1"] > 0
+    assert math.isclose(float(on_total - off_total), 0.5 * on_parts["top1"], rel_tol=1e-5)
+
+
+def test_the_top1_term_smooths_the_quality_as_the_decoder_does():
+    from scipy import ndimage
+    maps = torch.rand(2, 30, 30, dtype=torch.float64)
+    expected = np.stack([ndimage.gaussian_filter(m, 2.0, mode="mirror") for m in maps.numpy()])
+    np.testing.assert_allclose(gaussian_smooth(maps, 2.0).numpy(), expected, atol=1e-6)
 
 
 def test_the_background_weights_scale_unlabelled_pixels_in_the_angle_and_width_terms():
