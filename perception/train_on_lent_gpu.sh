@@ -12,6 +12,8 @@
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see
 # docs/grasp_networks_history.md), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
 # see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
+# UNGRASPABLE_WEIGHT (0, off; the shipped weights' last stage used 8.0; cell datasets), TOP1_WEIGHT (0, off; the
+# top-1 term of perception.losses, at its default temperature),
 # ANGLE_BACKGROUND_WEIGHT and WIDTH_BACKGROUND_WEIGHT (1, Eq. 9; 0: those terms on labelled pixels only,
 # see perception.losses),
 # INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
@@ -35,6 +37,8 @@ SPARSITY=${SPARSITY:-2e-4}
 LABEL_OVERLAP=${LABEL_OVERLAP:-later}
 ANGLE_TARGET=${ANGLE_TARGET:-owner}
 HARD_QUALITY_WEIGHT=${HARD_QUALITY_WEIGHT:-0}
+UNGRASPABLE_WEIGHT=${UNGRASPABLE_WEIGHT:-0}
+TOP1_WEIGHT=${TOP1_WEIGHT:-0}
 ANGLE_BACKGROUND_WEIGHT=${ANGLE_BACKGROUND_WEIGHT:-1}
 WIDTH_BACKGROUND_WEIGHT=${WIDTH_BACKGROUND_WEIGHT:-1}
 INIT=${INIT:-}
@@ -93,6 +97,7 @@ timeout --signal=INT $(( BUDGET_S - (SECONDS - start_s) - 45 )) \
   "$PYTHON" -m perception.train --model "$MODEL" --data "$DATA" --out "$RUN" --steps "$(( done_steps + steps ))" --seed "$SEED" --lr "$LR" "${resume[@]}" \
     --device "$DEVICE" --workers "$WORKERS" --cosine-decay --val-every "$val_every" --background-weight 0.02 \
     --sparsity "$SPARSITY" --label-overlap "$LABEL_OVERLAP" --angle-target "$ANGLE_TARGET" --hard-quality-weight "$HARD_QUALITY_WEIGHT" \
+    --ungraspable-weight "$UNGRASPABLE_WEIGHT" --top1-weight "$TOP1_WEIGHT" \
     --angle-background-weight "$ANGLE_BACKGROUND_WEIGHT" --width-background-weight "$WIDTH_BACKGROUND_WEIGHT" --quiet || say "training stopped early (exit $?)"
 say "training done"
 

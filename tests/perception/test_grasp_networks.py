@@ -441,6 +441,17 @@ def test_the_ungraspable_term_reaches_training_from_the_cell_instance_masks(tiny
         _train(tiny_dataset, tmp_path / "n", 2, extra=("--ungraspable-weight", "-1"))
 
 
+def test_the_top1_term_reaches_training_and_its_record(tiny_dataset, tmp_path):
+    assert _train(tiny_dataset, tmp_path / "t", 2, extra=("--top1-weight", "0.05", "--top1-temperature", "0.1")) == 0
+    history = json.loads((tmp_path / "t" / "history.json").read_text())
+    assert all(h["top1"] > 0 for h in history)
+    stage = json.loads((tmp_path / "t" / "metrics.json").read_text())["stages"][0]
+    assert stage["loss_weights"]["top1"] == 0.05 and stage["loss_weights"]["top1_temperature"] == 0.1
+    for bad in (("--top1-weight", "-1"), ("--top1-temperature", "0")):
+        with pytest.raises(SystemExit):
+            _train(tiny_dataset, tmp_path / "n", 2, extra=bad)
+
+
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
