@@ -26,9 +26,10 @@ Optional, off by default (not in Eq. 9): a top-1 term, `top1` times the per-imag
 smoothed quality map peaks: the quality, smoothed as the decoder smooths it (Gaussian, sigma
 `grasp_decoding.QUALITY_SIGMA_PX`), divided by `top1_temperature`, is a softmax over the image's pixels, and
 the term is -log of its mass on the labelled pixels (target quality > 0, widened by `TOP1_MARGIN_PX`),
-averaged over the images that have a label. It is near 0 when the map's highest values all lie on labels, and about log(1 + n) when n wrong
-pixels match the best labelled one, so it acts on exactly the pixels that outrank the labels, wherever they
-are (objects without labels, the belt, the edge of a labelled object).
+averaged over the images that have a label. It is near 0 when the map's highest values all lie on labels,
+and about log(1 + n / m) when n wrong pixels match the m best labelled ones, so it acts on the pixels that
+outrank the labels, wherever they are (objects without labels, the belt, the edge of a labelled object). The
+quality is not clipped to [0, 1] first, as the decoder clips it, so that the gradient does not vanish above 1.
 
 Angle targets (`ANGLE_TARGETS`): with "owner", the cos 2theta, sin 2theta and width targets of a pixel are
 those of the one label that owns it in the maps (`grasp_maps.rectangles_to_maps`). Most labelled pixels are
