@@ -143,9 +143,10 @@ def masked_mean_loss(prediction: torch.Tensor, target: torch.Tensor, mask: torch
 def top1_loss(prediction: torch.Tensor, target: torch.Tensor, temperature: float,
               sigma_px: float = QUALITY_SIGMA_PX) -> torch.Tensor:
     """-log of the softmax(smoothed `prediction` / `temperature`) mass on the pixels within `TOP1_MARGIN_PX`
-    (Chebyshev) of those where `target` > 0, the
-    mean over the images that have such pixels (0 when none has); (B, S, S) quality maps, smoothed by a
-    Gaussian of `sigma_px` pixels (0: not smoothed)."""
+    (Chebyshev) of those where `target` > 0, the mean over the images that have such pixels (0 when none has).
+
+    (B, S, S) quality maps; the prediction is smoothed by a Gaussian of `sigma_px` pixels (0: not smoothed).
+    """
     if not temperature > 0:
         raise ValueError(f"temperature must be > 0, got {temperature}")
     if sigma_px > 0:

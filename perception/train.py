@@ -229,8 +229,8 @@ def plot_curves(history: list[dict], validations: list[dict], path: Path, title:
         ax_loss.plot(steps[k - 1:], smooth, lw=1.5, label=f"mean of {k}")
     ax_loss.set_yscale("log")
     ax_loss.set_xlabel("step")
-    added = [name for key, name in (("hard_quality", "hard-pixel"), ("ungraspable_quality", "ungraspable"),
-                                            ("top1", "top-1"))
+    added_terms = (("hard_quality", "hard-pixel"), ("ungraspable_quality", "ungraspable"), ("top1", "top-1"))
+    added = [name for key, name in added_terms
              if history and key in history[-1]]
     ax_loss.set_ylabel("training loss (Eq. 9" + "".join(f" + {name}" for name in added) + (" terms)" if added else ")"))
     ax_loss.legend()
