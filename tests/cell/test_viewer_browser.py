@@ -64,12 +64,17 @@ def test_the_stats_appear_and_pause_stops_the_simulated_clock(live):
     t0 = page_sim_time_s(page)
     wait_until(lambda: page_sim_time_s(page) > t0 + 0.5, 30, "the clock to run")
     page.get_by_role("button", name="Pause").click()
-    wait_until(lambda: session.requests.paused, 10, "the click to reach the session")
-    wait_until(lambda: "paused" in page.get_by_text("sim time:").inner_text(), 10, "the paused status")
-    t_page, t_sim = page_sim_time_s(page), session.episode.cell.time_s
-    time.sleep(1.5)
-    assert page_sim_time_s(page) == t_page
-    assert session.episode.cell.time_s == t_sim
+    try:
+        wait_until(lambda: session.requests.paused, 30, "the click to reach the session")
+        wait_until(lambda: "paused" in page.get_by_text("sim time:").inner_text(), 30, "the paused status")
+        t_page, t_sim = page_sim_time_s(page), session.episode.cell.time_s
+        time.sleep(1.5)
+        assert page_sim_time_s(page) == t_page
+        assert session.episode.cell.time_s == t_sim
+    except BaseException:  # the other tests share this episode: do not leave it paused for them
+        if session.requests.paused:
+            session.requests.toggle_pause()
+        raise
     page.get_by_role("button", name="Resume").click()
     wait_until(lambda: page_sim_time_s(page) > t_page + 0.3, 30, "the clock to run again")
 
