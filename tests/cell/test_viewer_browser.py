@@ -45,6 +45,15 @@ def live():
     assert session.error is None
 
 
+@pytest.fixture(autouse=True)
+def running_after(live):
+    """The tests share one episode: one that fails while it is paused must not leave it paused for the next."""
+    yield
+    session = live[0]
+    if session.requests.paused:
+        session.requests.toggle_pause()
+
+
 def open_page(session, browser):
     page = browser.new_context(viewport=VIEWPORT).new_page()
     page.goto(session.view.url)
@@ -64,17 +73,12 @@ def test_the_stats_appear_and_pause_stops_the_simulated_clock(live):
     t0 = page_sim_time_s(page)
     wait_until(lambda: page_sim_time_s(page) > t0 + 0.5, 30, "the clock to run")
     page.get_by_role("button", name="Pause").click()
-    try:
-        wait_until(lambda: session.requests.paused, 30, "the click to reach the session")
-        wait_until(lambda: "paused" in page.get_by_text("sim time:").inner_text(), 30, "the paused status")
-        t_page, t_sim = page_sim_time_s(page), session.episode.cell.time_s
-        time.sleep(1.5)
-        assert page_sim_time_s(page) == t_page
-        assert session.episode.cell.time_s == t_sim
-    except BaseException:  # the other tests share this episode: do not leave it paused for them
-        if session.requests.paused:
-            session.requests.toggle_pause()
-        raise
+    wait_until(lambda: session.requests.paused, 30, "the click to reach the session")
+    wait_until(lambda: "paused" in page.get_by_text("sim time:").inner_text(), 30, "the paused status")
+    t_page, t_sim = page_sim_time_s(page), session.episode.cell.time_s
+    time.sleep(1.5)
+    assert page_sim_time_s(page) == t_page
+    assert session.episode.cell.time_s == t_sim
     page.get_by_role("button", name="Resume").click()
     wait_until(lambda: page_sim_time_s(page) > t_page + 0.3, 30, "the clock to run again")
 
