@@ -85,7 +85,9 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
              "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"],
              "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
-             "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"], **timing}
+             "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"],
+             "right_off_unlabelled_objects": scores["right_off_unlabelled_objects"], "by_clutter": scores["by_clutter"],
+             **timing}
     if hasattr(net.model, "exchange_report"):
         entry["exchange"] = net.model.exchange_report()
     entry["per_image"] = scores["per_image"]
@@ -124,7 +126,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{m['far_from_labels']} farther than {NEAR_LABEL_PX:g} px from every label, "
               f"{m['near_label_angle']} near a label but for its angle, {m['near_label_opening']} but for its "
               f"opening, {m['near_label_other']} near a label otherwise, {m['no_grasp']} without a grasp; "
-              f"{e['wrong_on_unlabelled_objects']} of them on an object without labels")
+              f"{e['wrong_on_unlabelled_objects']} of them on an object without labels, where the best grasp off "
+              f"such objects would be right {e['right_off_unlabelled_objects']} times")
+        if e["by_clutter"]:
+            print(f"{Path(e['weights']).name} grasp accuracy by clutter: " + ", ".join(
+                f"{level} {100 * c['grasp_accuracy']:.1f} % of {c['images']}" for level, c in e["by_clutter"].items()))
         for i, r in enumerate(e.get("exchange") or []):
             print(f"{Path(e['weights']).name} exchange layer {i + 1}: {r['rgb_under_threshold']}/{r['channels'] // 2} RGB "
                   f"and {r['depth_under_threshold']}/{r['channels'] // 2} depth own-half gammas under the threshold; "

@@ -26,8 +26,9 @@ Item (a dict): "input" float32 (4, S, S) = RGB (3) then depth (1), each in [-1, 
 "class_id" (0 background, 1..13, 255 ignore) and float32 (S, S) "ungraspable" (1 on the pixels of objects
 without labels, where the quality target is 0, from the sample's `ungraspable_mask` moved with the same
 geometry as the depth; all 0 when the sample has no mask); "rectangles": the GraspRectangles in crop pixels;
-"transform": the CropTransform (crop -> camera image of the *augmented* image); "image_id"; "index".
-`collate_grasp_batch` stacks tensors and keeps rectangles, transforms and ids as lists.
+"transform": the CropTransform (crop -> camera image of the *augmented* image); "image_id"; "clutter" (the
+sample's, or None); "index".
+`collate_grasp_batch` stacks tensors and keeps rectangles, transforms, ids and clutter levels as lists.
 
 Determinism: `set_epoch(epoch)` chooses the augmentation of an epoch; an item's augmentation depends
 only on (seed, epoch, index), not on worker processes or access order. `make_data_loader` also seeds
@@ -324,12 +325,13 @@ class GraspDataset(Dataset):
             "rectangles": crop_rects,
             "transform": net.transform,
             "image_id": sample.image_id,
+            "clutter": sample.clutter,
             "index": int(index),
         }
 
 
 def collate_grasp_batch(items: Sequence[dict]) -> dict:
-    """Stack the tensors of `GraspDataset` items; rectangles, transforms, ids and indices stay lists."""
+    """Stack the tensors of `GraspDataset` items; rectangles, transforms, ids and clutter levels stay lists."""
     if not items:
         raise ValueError("cannot collate an empty batch")
     return {
@@ -340,6 +342,7 @@ def collate_grasp_batch(items: Sequence[dict]) -> dict:
         "rectangles": [it["rectangles"] for it in items],
         "transform": [it["transform"] for it in items],
         "image_id": [it["image_id"] for it in items],
+        "clutter": [it["clutter"] for it in items],
         "index": torch.tensor([it["index"] for it in items], dtype=torch.int64),
     }
 

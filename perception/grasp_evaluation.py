@@ -12,7 +12,10 @@ Each wrong top-1 grasp is also sorted by where it went wrong (`MISS_KINDS`, see 
 farther than `NEAR_LABEL_PX` from every label centre (on an object without labels, or off the objects);
 near a label and right with that label's angle; right with its opening; or wrong for another reason.
 Separately, `wrong_on_unlabelled_objects` counts the wrong top-1 grasps whose centre pixel lies on an object
-without labels (the dataset's "ungraspable" map; 0 for layouts that have no instance masks).
+without labels (the dataset's "ungraspable" map; 0 for layouts that have no instance masks), and
+`right_off_unlabelled_objects` how many of those the best-ranked candidate off such objects would get right:
+what a perfect filter of the objects without labels would gain, a bound, not a method.
+`by_clutter` gives the grasp accuracy per clutter level, for datasets whose samples record one.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import torch
 from tqdm import tqdm
 
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
-from perception.grasp_decoding import DEFAULT_RANKING, decode_grasps, postprocess
+from perception.grasp_decoding import CANDIDATE_PEAKS, DEFAULT_RANKING, decode_grasps, postprocess
 from perception.grasp_network import GraspNetwork
 from perception.grasp_rectangle import UNKNOWN_CATEGORY, GraspRectangle
 from perception.rectangle_metric import is_correct
@@ -70,6 +73,14 @@ def on_map(mask: torch.Tensor, grasp: GraspRectangle) -> bool:
     return 0 <= v < mask.shape[0] and 0 <= u < mask.shape[1] and bool(mask[v, u] > 0)
 
 
+def best_off_map_is_right(candidates: Sequence[GraspRectangle], mask: torch.Tensor,
+                          truths: Sequence[GraspRectangle]) -> bool:
+    """Whether the first of `candidates` (best first) whose centre is off the 0/1 map `mask` is a right grasp
+    (False when every candidate is on it)."""
+    off = next((g for g in candidates if not on_map(mask, g)), None)
+    return off is not None and is_correct(off, truths)
+
+
 def score_image(pred: GraspRectangle | None, truths: Sequence[GraspRectangle]) -> tuple[bool, bool | None]:
     """(grasp correct, class correct or None when the truths carry no class) for one image."""
     known = [t for t in truths if t.category != UNKNOWN_CATEGORY]
@@ -89,6 +100,8 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
     per_image: dict[str, bool] = {}
     misses = dict.fromkeys(MISS_KINDS, 0)
     on_unlabelled = 0
+    right_off_unlabelled = 0
+    by_clutter: dict[str, list[int]] = {}
     skipped = 0
     side = dataset.out_px
     batches = range(0, len(dataset), batch_size)
@@ -101,15 +114,22 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
             if not truths:
                 skipped += 1
                 continue
-            maps = postprocess(raw, index=b)
-            best = decode_grasps(maps, max_grasps=1, ranking=ranking)
-            top = best[0] if best else None
+            candidates = decode_grasps(postprocess(raw, index=b), max_grasps=CANDIDATE_PEAKS, ranking=ranking)
+            top = candidates[0] if candidates else None
             grasp_ok, class_ok = score_image(top, truths)
             grasp_flags.append(grasp_ok)
             if not grasp_ok:
                 misses[classify_miss(top, truths)] += 1
-                on_unlabelled += int(top is not None and on_map(batch["targets"]["ungraspable"][b], top))
+                unlabelled = batch["targets"]["ungraspable"][b]
+                if top is not None and on_map(unlabelled, top):
+                    on_unlabelled += 1
+                    right_off_unlabelled += int(best_off_map_is_right(candidates, unlabelled, truths))
             per_image[str(image_id)] = grasp_ok
+            clutter = batch["clutter"][b]
+            if clutter is not None:
+                counts = by_clutter.setdefault(clutter, [0, 0])
+                counts[0] += int(grasp_ok)
+                counts[1] += 1
             if class_ok is not None:
                 class_flags.append(class_ok)
     return {
@@ -119,6 +139,8 @@ def evaluate_network(net: GraspNetwork, dataset: GraspDataset, *, batch_size: in
         "class_accuracy": float(np.mean(class_flags)) if class_flags else None,
         "misses": misses,
         "wrong_on_unlabelled_objects": on_unlabelled,
+        "right_off_unlabelled_objects": right_off_unlabelled,
+        "by_clutter": {level: {"images": n, "grasp_accuracy": right / n} for level, (right, n) in sorted(by_clutter.items())},
         "per_image": per_image,
     }
 

@@ -139,9 +139,11 @@ def read_cell_sample(scene_dir: str | Path) -> GraspSample:
     object_key = record.get("object_key")
     if not isinstance(object_key, str) or not object_key:
         object_key = scene_dir.name
+    clutter = record.get("clutter")
     return GraspSample(image_id=scene_dir.name, object_key=object_key, rgb=rgb, depth_m=depth,
                        rectangles=tuple(rects), directory=scene_dir,
-                       ungraspable_mask=_read_ungraspable_mask(paths, record, rgb.shape[:2]))
+                       ungraspable_mask=_read_ungraspable_mask(paths, record, rgb.shape[:2]),
+                       clutter=clutter if isinstance(clutter, str) and clutter else None)
 
 
 def find_cell_scenes(root: str | Path) -> list[Path]:

@@ -23,6 +23,8 @@ class GraspSample:
         directory: directory the sample was read from.
         ungraspable_mask: bool (H, W), the pixels of objects on which the labeller found no grasp (so a grasp
             there is wrong by the metric); None when the layout does not tell (every layout but the cell's).
+        clutter: how the scene's objects lie as its layout records it (the cell's "isolated", "touching" or
+            "overlapping"), None when it does not.
     """
 
     image_id: str
@@ -32,6 +34,7 @@ class GraspSample:
     rectangles: tuple[GraspRectangle, ...]
     directory: Path
     ungraspable_mask: np.ndarray | None = None
+    clutter: str | None = None
 
     @property
     def shape_hw(self) -> tuple[int, int]:

@@ -34,3 +34,34 @@ def test_a_grasp_is_on_the_map_only_where_its_centre_pixel_is_set():
     assert on_map(mask, GraspRectangle((7.4, 2.6), 0.0, 4.0, 2.0))
     assert not on_map(mask, GraspRectangle((5.4, 2.0), 0.0, 4.0, 2.0))
     assert not on_map(mask, GraspRectangle((12.0, 2.0), 0.0, 4.0, 2.0))   # outside the map
+
+
+def test_the_bound_of_a_perfect_filter_takes_the_first_candidate_off_the_unlabelled_objects():
+    import torch
+
+    from perception.grasp_evaluation import best_off_map_is_right
+
+    unlabelled = torch.zeros(100, 100)
+    unlabelled[10:30, 10:30] = 1                                      # an object without labels
+    on_it = GraspRectangle((20.0, 20.0), 0.0, 40.0, 12.0)
+    right = GraspRectangle((51.0, 50.0), 0.0, 40.0, 12.0)
+    wrong = GraspRectangle((51.0, 50.0), math.radians(60), 40.0, 12.0)
+    assert is_correct(right, [LABEL]) and not is_correct(wrong, [LABEL])
+    assert best_off_map_is_right([on_it, right, wrong], unlabelled, [LABEL])
+    assert not best_off_map_is_right([on_it, wrong, right], unlabelled, [LABEL])   # the first off it, not any
+    assert not best_off_map_is_right([on_it], unlabelled, [LABEL])                 # none off it
+
+
+def test_the_cell_reader_gives_each_sample_the_clutter_level_its_scene_records(tmp_path):
+    import numpy as np
+
+    from perception.formats import cell_format
+
+    def scene(name: str, record: dict):
+        cell_format.write_cell_sample(tmp_path / name, rgb=np.zeros((8, 8, 3), np.uint8), depth_m=np.ones((8, 8)),
+                                      rectangles=[LABEL], scene_record=record)
+        return cell_format.read_cell_sample(tmp_path / name)
+
+    assert scene("scene_00000", {"clutter": "touching"}).clutter == "touching"
+    assert scene("scene_00001", {}).clutter is None
+    assert scene("scene_00002", {"clutter": 3}).clutter is None          # not a level: not made up

@@ -467,7 +467,11 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     assert results[0]["ranking"] == "angle_confidence"  # the default
     wrong = round(results[0]["images"] * (1 - results[0]["grasp_accuracy"]))
     assert sum(results[0]["misses"].values()) == wrong
-    assert 0 <= results[0]["wrong_on_unlabelled_objects"] <= wrong
+    assert 0 <= results[0]["right_off_unlabelled_objects"] <= results[0]["wrong_on_unlabelled_objects"] <= wrong
+    by_clutter = results[0]["by_clutter"]                # the tiny dataset's scenes mix the cell's clutter levels
+    assert set(by_clutter) <= {"isolated", "touching", "overlapping"}
+    assert sum(c["images"] for c in by_clutter.values()) == results[0]["images"]
+    assert round(sum(c["images"] * c["grasp_accuracy"] for c in by_clutter.values())) == results[0]["images"] - wrong
     printed = capsys.readouterr().out
     assert "grasp acc" in printed and "wrong top-1 grasps" in printed
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
