@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from perception.detection.dataset import scene_dirs
@@ -52,6 +53,44 @@ class SamplesOnDisk(Sequence):
             return SamplesOnDisk([(samples, [i]) for samples, i in self._refs[index]])
         samples, i = self._refs[index]
         return samples[i]
+
+
+class RepeatedSamples(Sequence):
+    """`samples` with sample i appearing `counts[i]` times in a row (0: left out), read through on access.
+
+    Each copy has its own index, so a `GraspDataset` over them draws each copy its own augmentation."""
+
+    def __init__(self, samples: Sequence[GraspSample], counts: Sequence[int]) -> None:
+        if len(counts) != len(samples):
+            raise ValueError(f"{len(counts)} counts for {len(samples)} samples")
+        if any(int(c) < 0 for c in counts):
+            raise ValueError("repeat counts must be >= 0")
+        self._samples = samples
+        self._source = np.repeat(np.arange(len(samples)), np.asarray(counts, dtype=np.int64))
+
+    def __len__(self) -> int:
+        return len(self._source)
+
+    def __getitem__(self, index):  # type: ignore[override]
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        return self._samples[int(self._source[index])]
+
+
+def clutter_repeat_counts(levels: Sequence[str | None], repeat_by_level: dict[str, int]) -> list[int]:
+    """How often each training sample appears per epoch: `repeat_by_level[level]` for its clutter level, 1 for
+    levels not named. ValueError where a named level is in no sample, or where some sample records no level."""
+    if not repeat_by_level:
+        return [1] * len(levels)
+    unknown = [i for i, level in enumerate(levels) if level is None]
+    if unknown:
+        raise ValueError(f"{len(unknown)} of {len(levels)} training samples record no clutter level "
+                         "(only cell scenes made by perception.make_dataset do)")
+    absent = sorted(set(repeat_by_level) - set(levels))
+    if absent:
+        raise ValueError(f"no training sample has clutter level {', '.join(map(repr, absent))} "
+                         f"(the levels there: {', '.join(sorted(set(levels)))})")
+    return [repeat_by_level.get(level, 1) for level in levels]
 
 
 def extra_training_sets(data: Path, extra: list[Path], *, option: str = "--extra-train") -> list[dict]:

@@ -45,8 +45,8 @@ from perception import fast_path
 from perception.batchnorm_statistics import reestimate_batchnorm
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
-from perception.experiment_data import (SamplesOnDisk, dataset_parts, extra_set_records, extra_training_sets, read_part,
-                                         validation_sets)
+from perception.experiment_data import (RepeatedSamples, SamplesOnDisk, clutter_repeat_counts, dataset_parts,
+                                         extra_set_records, extra_training_sets, read_part, validation_sets)
 from perception.formats.autodetect import LazySamples
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.grasp_evaluation import evaluate_network
@@ -62,6 +62,14 @@ HEAD_NAMES = ("quality", "cos2", "sin2", "width", "class_logits")
 
 #: `--ema-decay`'s ramp: the average's decay reaches 63 % of D after this many steps (`perception.weight_average`).
 EMA_RAMP_UPDATES = 20
+
+
+def level_repeat(text: str) -> tuple[str, int]:
+    """`--clutter-repeat`'s LEVEL=N, N a whole number >= 1."""
+    level, sep, count = text.partition("=")
+    if not sep or not level or not count.isdigit() or int(count) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LEVEL=N with N a whole number >= 1, e.g. touching=2")
+    return level, int(count)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -80,6 +88,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="more cell datasets whose every scene is training data (made with another dataset seed, so "
                         "that no scene or object of --data's held-out parts is in them); a --resume may add them "
                         "as a new stage")
+    p.add_argument("--clutter-repeat", type=level_repeat, nargs="+", default=[], metavar="LEVEL=N",
+                   help="show each training scene of clutter LEVEL (as its scene.json records it: isolated, touching "
+                        "or overlapping) N times per epoch, each copy with its own augmentation; levels not named: "
+                        "once (default: every scene once)")
     p.add_argument("--seed", type=int, default=0, help="seed of initialisation, batch order and augmentation")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the train/val/test split (default: 0)")
     p.add_argument("--val-every", type=int, default=250, help="validate and checkpoint every N steps (default: 250)")
@@ -187,6 +199,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--train-only trains heads of a network that is already trained: give --init WEIGHTS")
     if args.init is not None and not args.init.is_file():
         p.error(f"--init: {args.init} is not a file")
+    levels = [level for level, _ in args.clutter_repeat]
+    if len(set(levels)) != len(levels):
+        p.error("--clutter-repeat names a level twice")
+    args.clutter_repeat = dict(args.clutter_repeat)
     if args.out is None:
         args.out = Path("runs") / args.model
     return args
@@ -383,12 +399,21 @@ def train(args: argparse.Namespace) -> dict:
     val_sets = validation_sets(Path(args.data), args.val_data, extra)  # checked before any image is read
     train_parts = [(lazy, parts["train"])] + [(more, range(len(more))) for more in
                                               (LazySamples(Path(e["data"])) for e in extra)]
+    repeats = None  # how often each training scene appears per epoch (None: once), checked before reading images
+    if args.clutter_repeat:
+        levels = [samples.clutter_levels() for samples, _ in train_parts]
+        try:
+            repeats = clutter_repeat_counts([levels[k][i] for k, (_, indices) in enumerate(train_parts) for i in indices],
+                                            args.clutter_repeat)
+        except ValueError as exc:
+            raise PerceptionError(f"--clutter-repeat: {exc}") from None
     if args.samples_on_disk:
         train_samples = SamplesOnDisk(train_parts)
     else:
         train_samples = [sample for samples, indices in train_parts for sample in
                          read_part(samples, list(indices), what=f"training scenes of {samples.root}", progress=progress)]
-    train_ds = GraspDataset(train_samples, train=True, seed=args.seed, label_overlap=args.label_overlap,
+    epoch_samples = RepeatedSamples(train_samples, repeats) if repeats is not None else train_samples
+    train_ds = GraspDataset(epoch_samples, train=True, seed=args.seed, label_overlap=args.label_overlap,
                             covering_labels=args.angle_target == "nearest")
     if args.val_data:
         val_parts = [(more, range(len(more))) for more in (LazySamples(Path(v["data"])) for v in val_sets)]
@@ -453,6 +478,7 @@ def train(args: argparse.Namespace) -> dict:
                                            "ema_decay": args.ema_decay,
                                            "bn_images": args.bn_images, "keep": args.keep, "convolution": args.convolution,
                                            "init": str(args.init) if args.init is not None else None,
+                                           "clutter_repeat": args.clutter_repeat,
                                            "training_images": len(train_ds)})
     stage_start = state["step"]
 

@@ -113,17 +113,35 @@ class LazySamples(Sequence):
             return [None] * len(self._refs)
         if self.layout == "jacquard":
             return [directory.name for directory, _ in self._refs]
-        keys: list[str | None] = []
+        return [_text_or(record.get("object_key"), scene_dir.name)
+                for scene_dir, record in zip(self._refs, self._scene_records())]
+
+    def clutter_levels(self) -> list[str | None]:
+        """Clutter level of every sample as its scene.json records it (cell layout; otherwise None), without
+        reading images."""
+        if self.layout != "cell":
+            return [None] * len(self._refs)
+        return [_text_or(record.get("clutter"), None) for record in self._scene_records()]
+
+    def _scene_records(self) -> list[dict]:
+        """The scene.json of every cell scene ({} where there is none)."""
+        records = []
         for scene_dir in self._refs:
             path = cell_format.sample_paths(scene_dir)["scene"]
-            key = None
+            record: object = {}
             if path.is_file():
                 try:
-                    key = json.loads(path.read_text()).get("object_key")
-                except (OSError, UnicodeDecodeError, ValueError, AttributeError) as exc:
+                    record = json.loads(path.read_text())
+                except (OSError, UnicodeDecodeError, ValueError) as exc:
                     raise DatasetError(path, f"corrupt scene record: {exc}") from exc
-            keys.append(key if isinstance(key, str) and key else scene_dir.name)
-        return keys
+            if not isinstance(record, dict):
+                raise DatasetError(path, f"scene record must be a JSON object, got {type(record).__name__}")
+            records.append(record)
+        return records
+
+
+def _text_or(value: object, default: str | None) -> str | None:
+    return value if isinstance(value, str) and value else default
 
 
 def load_samples(root: str | Path) -> list[GraspSample]:

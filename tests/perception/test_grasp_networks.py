@@ -635,3 +635,27 @@ def test_evaluate_with_the_paper_quality_ranking_records_it(tiny_dataset, tmp_pa
                           "quality", "--max-images", "2", "--json", str(out), "--timing-images", "1",
                           "--quiet"]) == 0
     assert json.loads(out.read_text())["results"][0]["ranking"] == "quality"
+
+
+def test_clutter_repeat_shows_a_levels_scenes_n_times_per_epoch_each_copy_augmented_anew(tiny_dataset, tmp_path):
+    from perception.experiment_data import RepeatedSamples, dataset_parts
+
+    samples, parts = dataset_parts(tiny_dataset)
+    levels = samples.clutter_levels()
+    train_levels = [levels[i] for i in parts["train"]]
+    level = max(set(train_levels), key=train_levels.count)
+    assert _train(tiny_dataset, tmp_path / "r", 1, extra=("--clutter-repeat", f"{level}=3")) == 0
+    stage = json.loads((tmp_path / "r" / "metrics.json").read_text())["stages"][0]
+    assert stage["clutter_repeat"] == {level: 3}
+    assert stage["training_images"] == len(train_levels) + 2 * train_levels.count(level)
+    # The copies of one scene are the same scene, each with its own augmentation.
+    first = train_levels.index(level)
+    repeated = RepeatedSamples([samples[i] for i in parts["train"]], [3 if lv == level else 1 for lv in train_levels])
+    dataset = GraspDataset(repeated, train=True, seed=0)
+    assert repeated[first] is repeated[first + 1] is repeated[first + 2]
+    assert dataset.augmentation_for(first) != dataset.augmentation_for(first + 1)
+    # A level no training scene has, and malformed counts, are refused clearly.
+    assert _train(tiny_dataset, tmp_path / "x", 1, extra=("--clutter-repeat", "piled=2")) == 2
+    for bad in (("touching=0",), ("touching",), ("touching=2", "touching=3")):
+        with pytest.raises(SystemExit):
+            _train(tiny_dataset, tmp_path / "y", 1, extra=("--clutter-repeat", *bad))
