@@ -403,8 +403,8 @@ def train(args: argparse.Namespace) -> dict:
     if args.clutter_repeat:
         levels = [samples.clutter_levels() for samples, _ in train_parts]
         try:
-            repeats = clutter_repeat_counts([levels[k][i] for k, (_, indices) in enumerate(train_parts) for i in indices],
-                                            args.clutter_repeat)
+            repeats = clutter_repeat_counts([part_levels[i] for part_levels, (_, indices) in zip(levels, train_parts)
+                                             for i in indices], args.clutter_repeat)
         except ValueError as exc:
             raise PerceptionError(f"--clutter-repeat: {exc}") from None
     if args.samples_on_disk:

@@ -9,7 +9,6 @@ A root holding files of more than one layout is refused (it is ambiguous), as is
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Literal
@@ -113,7 +112,7 @@ class LazySamples(Sequence):
             return [None] * len(self._refs)
         if self.layout == "jacquard":
             return [directory.name for directory, _ in self._refs]
-        return [_text_or(record.get("object_key"), scene_dir.name)
+        return [cell_format.record_text(record, "object_key") or scene_dir.name
                 for scene_dir, record in zip(self._refs, self._scene_records())]
 
     def clutter_levels(self) -> list[str | None]:
@@ -121,27 +120,10 @@ class LazySamples(Sequence):
         reading images."""
         if self.layout != "cell":
             return [None] * len(self._refs)
-        return [_text_or(record.get("clutter"), None) for record in self._scene_records()]
+        return [cell_format.record_text(record, "clutter") for record in self._scene_records()]
 
     def _scene_records(self) -> list[dict]:
-        """The scene.json of every cell scene ({} where there is none)."""
-        records = []
-        for scene_dir in self._refs:
-            path = cell_format.sample_paths(scene_dir)["scene"]
-            record: object = {}
-            if path.is_file():
-                try:
-                    record = json.loads(path.read_text())
-                except (OSError, UnicodeDecodeError, ValueError) as exc:
-                    raise DatasetError(path, f"corrupt scene record: {exc}") from exc
-            if not isinstance(record, dict):
-                raise DatasetError(path, f"scene record must be a JSON object, got {type(record).__name__}")
-            records.append(record)
-        return records
-
-
-def _text_or(value: object, default: str | None) -> str | None:
-    return value if isinstance(value, str) and value else default
+        return [cell_format.read_scene_record(cell_format.sample_paths(d)["scene"]) for d in self._refs]
 
 
 def load_samples(root: str | Path) -> list[GraspSample]:

@@ -94,7 +94,8 @@ def write_cell_grasps(path: str | Path, rectangles: Sequence[GraspRectangle]) ->
     Path(path).write_text("\n".join(lines) + ("\n" if lines else ""))
 
 
-def _read_scene_record(path: Path) -> dict:
+def read_scene_record(path: Path) -> dict:
+    """A scene's scene.json as a dict ({} where there is none); DatasetError where it is corrupt."""
     if not path.is_file():
         return {}
     try:
@@ -104,6 +105,12 @@ def _read_scene_record(path: Path) -> dict:
     if not isinstance(record, dict):
         raise DatasetError(path, f"scene record must be a JSON object, got {type(record).__name__}")
     return record
+
+
+def record_text(record: dict, key: str) -> str | None:
+    """`record[key]` where it is a non-empty string, else None."""
+    value = record.get(key)
+    return value if isinstance(value, str) and value else None
 
 
 def ungraspable_mask(instances: np.ndarray, objects: Sequence[dict]) -> np.ndarray:
@@ -135,15 +142,12 @@ def read_cell_sample(scene_dir: str | Path) -> GraspSample:
     if depth.shape != rgb.shape[:2]:
         raise DatasetError(paths["depth"], f"depth is {depth.shape[::-1]} px, RGB is {rgb.shape[1::-1]} px")
     rects = read_cell_grasps(paths["grasps"])
-    record = _read_scene_record(paths["scene"])
-    object_key = record.get("object_key")
-    if not isinstance(object_key, str) or not object_key:
-        object_key = scene_dir.name
-    clutter = record.get("clutter")
-    return GraspSample(image_id=scene_dir.name, object_key=object_key, rgb=rgb, depth_m=depth,
+    record = read_scene_record(paths["scene"])
+    return GraspSample(image_id=scene_dir.name, object_key=record_text(record, "object_key") or scene_dir.name,
+                       rgb=rgb, depth_m=depth,
                        rectangles=tuple(rects), directory=scene_dir,
                        ungraspable_mask=_read_ungraspable_mask(paths, record, rgb.shape[:2]),
-                       clutter=clutter if isinstance(clutter, str) and clutter else None)
+                       clutter=record_text(record, "clutter"))
 
 
 def find_cell_scenes(root: str | Path) -> list[Path]:
