@@ -144,7 +144,8 @@ class Episode:
         self._spawned = 0
         self._step_count = 0
         self._pad_geoms = {cell.model.geom(n).id for n in cell.robot.pad_geoms}
-        self._hand_geoms = {cell.model.geom(n).id for n in cell.robot.collision_geoms}
+        self._is_hand_geom = np.zeros(cell.model.ngeom, dtype=bool)  # by geom id: the palm's and fingers'
+        self._is_hand_geom[[cell.model.geom(n).id for n in cell.robot.collision_geoms]] = True
         self._static_geoms = {g for g in range(cell.model.ngeom) if cell.model.geom_bodyid[g] == 0}
         self._wall_start = time.perf_counter()
         self.on_step = None
@@ -248,12 +249,10 @@ class Episode:
     def _bodies_touching_hand(self) -> set[int]:
         """Ids of the bodies (the world is 0) that the palm or a finger touches now."""
         m, d = self.cell.model, self.cell.data
-        bodies = set()
-        for c in d.contact[: d.ncon]:
-            for g, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
-                if g in self._hand_geoms and other not in self._hand_geoms:
-                    bodies.add(int(m.geom_bodyid[other]))
-        return bodies
+        geom1, geom2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
+        hand1, hand2 = self._is_hand_geom[geom1], self._is_hand_geom[geom2]
+        others = np.concatenate([geom2[hand1 & ~hand2], geom1[hand2 & ~hand1]])
+        return set(m.geom_bodyid[others].tolist())
 
     def _monitor(self) -> None:
         a = self.attempt
