@@ -76,6 +76,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m perception.train", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--model", choices=MODEL_NAMES, default="cegrnet", help="network to train (default: cegrnet)")
+    p.add_argument("--channels", type=int, default=ModelConfig().channels,
+                   help="network width: channels of the first convolutions (default: 32, the paper's; a narrower "
+                        "network trains faster and less well; --init and --resume need the width of their weights)")
     p.add_argument("--data", required=True, type=Path, help="dataset root (cell, Cornell or Jacquard layout)")
     p.add_argument("--out", type=Path, default=None, help="run directory (default: runs/MODEL)")
     p.add_argument("--steps", type=int, default=3000, help="optimiser steps (default: 3000)")
@@ -197,6 +200,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--init starts a new run; --resume continues one (its weights come from last.pt): use one of them")
     if args.train_only and args.init is None and not args.resume:
         p.error("--train-only trains heads of a network that is already trained: give --init WEIGHTS")
+    if args.channels < 1:
+        p.error(f"--channels {args.channels}: the width must be a whole number >= 1")
     if args.init is not None and not args.init.is_file():
         p.error(f"--init: {args.init} is not a file")
     levels = [level for level, _ in args.clutter_repeat]
@@ -343,7 +348,8 @@ def model_card(metrics: dict) -> str:
         *([f"The first stage started from the weights `{metrics['stages'][0]['init']}` (`--init`, a fresh "
            "optimiser); their own card tells how they were made.", ""] if metrics["stages"][0].get("init") else []),
         "| field | value |", "|---|---|",
-        f"| architecture | `{metrics['model']}`, {metrics['parameters']:,} parameters |",
+        f"| architecture | `{metrics['model']}`, {metrics['channels']} channels wide, "
+        f"{metrics['parameters']:,} parameters |",
         f"| data | `{metrics['data']}`: {metrics['dataset_scenes']} scenes; dataset seed {metrics['dataset_seed']} |",
         f"| split (seed {metrics['split_seed']}) | train {metrics['split_sizes']['train']}, val {metrics['split_sizes']['val']}, "
         f"test image-wise {metrics['split_sizes']['test_image']}, test object-wise {metrics['split_sizes']['test_object']} |",
@@ -431,13 +437,17 @@ def train(args: argparse.Namespace) -> dict:
     bn_ds = GraspDataset(train_samples[: args.bn_images], train=False) if args.bn_images else None
 
     torch.manual_seed(args.seed)
-    config = ModelConfig(name=args.model)
+    config = ModelConfig(name=args.model, channels=args.channels)
     model = build_model(config)
     if args.init is not None:
         init = read_weights_file(args.init)
         if init.get("config", {}).get("name") != args.model:
             raise PerceptionError(f"--init: {args.init} holds a {init.get('config', {}).get('name')!r} network, "
                                   f"not --model {args.model}")
+        init_channels = init.get("config", {}).get("channels", ModelConfig().channels)
+        if init_channels != args.channels:
+            raise PerceptionError(f"--init: {args.init} holds a network {init_channels} channels wide, "
+                                  f"not --channels {args.channels}")
         load_state_into(model, init["state_dict"], source=str(args.init))
     model = fast_path.prepare_model(model.to(device), args.convolution)
     optimizer = torch.optim.Adam(trainable_parameters(model, args.train_only), lr=args.lr)
@@ -454,6 +464,9 @@ def train(args: argparse.Namespace) -> dict:
         ckpt = torch.load(last_path, map_location="cpu", weights_only=True)
         if ckpt["model"] != args.model:
             raise PerceptionError(f"--resume: {last_path} is a {ckpt['model']} run, not {args.model}")
+        if ckpt.get("channels", ModelConfig().channels) != args.channels:
+            raise PerceptionError(f"--resume: {last_path} is a run {ckpt.get('channels', ModelConfig().channels)} "
+                                  f"channels wide, not --channels {args.channels}")
         load_state_into(model, ckpt["state_dict"], source=str(last_path))
         optimizer.load_state_dict(ckpt["optimizer"])
         torch.set_rng_state(ckpt["torch_rng"])
@@ -552,7 +565,7 @@ def train(args: argparse.Namespace) -> dict:
                     save_weights(out / "best.pt", kept, config, {"step": state["step"], "validation": record,
                                                                  "command": command})
                 state["wall_seconds"] = time.perf_counter() - t_start
-                torch.save({"model": args.model, "state_dict": model.state_dict(), "optimizer": optimizer.state_dict(),
+                torch.save({"model": args.model, "channels": args.channels, "state_dict": model.state_dict(), "optimizer": optimizer.state_dict(),
                             "torch_rng": torch.get_rng_state(), "state": state,
                             "weight_average": average.state_dict() if average is not None else None}, last_path)
                 bar.write(f"step {state['step']}: val grasp {100 * (record['grasp_accuracy'] or 0):.1f} %, "
@@ -567,7 +580,8 @@ def train(args: argparse.Namespace) -> dict:
     state["wall_seconds"] = time.perf_counter() - t_start
 
     metrics = {
-        "model": args.model, "command": command, "stages": state["stages"], "parameters": count_parameters(model),
+        "model": args.model, "channels": args.channels, "command": command, "stages": state["stages"],
+        "parameters": count_parameters(model),
         "data": str(args.data), "dataset_scenes": len(lazy), "dataset_seed": dataset_seed(Path(args.data)),
         "split_seed": args.split_seed, "split_sizes": {k: len(v) for k, v in parts.items()},
         "val_data": [str(v) for v in args.val_data], "validation_images": len(val_ds),

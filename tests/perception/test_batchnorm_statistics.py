@@ -38,9 +38,14 @@ def test_the_statistics_are_the_average_over_the_batches_and_nothing_else_change
     assert torch.equal(net[1].running_mean, first)  # left as it was
 
 
+#: A narrow network (`--channels`): the same training code, about ten times faster than the paper's 32.
+CHANNELS = 8
+
+
 def _train(data, out, *extra):
     return train.main(["--model", "grconvnet", "--data", str(data), "--out", str(out), "--steps", "4",
-                       "--batch-size", "2", "--val-every", "2", "--seed", "0", "--workers", "0", "--quiet", *extra])
+                       "--batch-size", "2", "--val-every", "2", "--seed", "0", "--workers", "0", "--channels", str(CHANNELS),
+                       "--quiet", *extra])
 
 
 def test_training_keeps_the_last_checkpoint_with_statistics_of_its_own_weights(tiny_dataset, tmp_path):
@@ -51,7 +56,7 @@ def test_training_keeps_the_last_checkpoint_with_statistics_of_its_own_weights(t
     last = torch.load(tmp_path / "run" / "last.pt", weights_only=True)["state_dict"]
     assert all(torch.equal(best[k], last[k]) for k in best)
     # The kept statistics are those of the kept weights on the first 4 training images, unaugmented.
-    model = build_model(ModelConfig(name="grconvnet"))
+    model = build_model(ModelConfig(name="grconvnet", channels=CHANNELS))
     model.load_state_dict(best)
     lazy, parts = dataset_parts(tiny_dataset, split_seed=0)
     images = GraspDataset(read_part(lazy, parts["train"][:4], what="train", progress=False), train=False)

@@ -354,14 +354,19 @@ def test_fast_path_matches_fp32_on_random_input():
         fast_path.resolve_precision("fp16")
 
 
-def _train(tiny_dataset, out, steps, seed=0, extra=()):
+#: The tests of the training machinery train a network this many channels wide (`--channels`): about ten times
+#: faster than the paper's 32 on a CPU, and the same code. The twenty-step test trains the paper's width.
+NARROW_CHANNELS = 8
+
+
+def _train(tiny_dataset, out, steps, seed=0, extra=(), channels=NARROW_CHANNELS):
     return train.main(["--model", "cegrnet", "--data", str(tiny_dataset), "--out", str(out), "--steps", str(steps),
                        "--batch-size", "2", "--val-every", str(steps), "--seed", str(seed), "--workers", "0",
-                       "--quiet", *extra])
+                       "--channels", str(channels), "--quiet", *extra])
 
 
 def test_twenty_training_steps_lower_the_loss(tiny_dataset, tmp_path):
-    assert _train(tiny_dataset, tmp_path / "run", 20) == 0
+    assert _train(tiny_dataset, tmp_path / "run", 20, channels=ModelConfig().channels) == 0
     history = json.loads((tmp_path / "run" / "history.json").read_text())
     losses = [h["loss"] for h in history]
     assert len(losses) == 20
@@ -387,6 +392,19 @@ def test_same_seed_same_weights_and_resume_continues_exactly(tiny_dataset, tmp_p
     assert _train(tiny_dataset, tmp_path / "a", 4) == 2
 
 
+def test_the_network_width_is_kept_in_the_weights_and_the_card_and_resume_needs_it(tiny_dataset, tmp_path, capsys):
+    assert _train(tiny_dataset, tmp_path / "n", 1) == 0
+    model, config, _ = load_weights(tmp_path / "n" / "best.pt")
+    assert config.channels == NARROW_CHANNELS
+    assert count_parameters(model) < count_parameters(build_model(ModelConfig("cegrnet"))) / 10
+    assert json.loads((tmp_path / "n" / "metrics.json").read_text())["channels"] == NARROW_CHANNELS
+    assert f"`cegrnet`, {NARROW_CHANNELS} channels wide" in (tmp_path / "n" / "MODEL_CARD.md").read_text()
+    assert _train(tiny_dataset, tmp_path / "n", 2, extra=("--resume",), channels=32) == 2
+    assert f"a run {NARROW_CHANNELS} channels wide, not --channels 32" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        _train(tiny_dataset, tmp_path / "z", 1, channels=0)
+
+
 def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys):
     assert _train(tiny_dataset, tmp_path / "a", 2) == 0
     start = tmp_path / "a" / "best.pt"
@@ -408,6 +426,8 @@ def test_init_starts_a_new_run_from_given_weights(tiny_dataset, tmp_path, capsys
     save_weights(other, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
     assert _train(tiny_dataset, tmp_path / "x", 1, extra=("--init", str(other))) == 2
     assert "holds a 'grconvnet' network" in capsys.readouterr().err
+    assert _train(tiny_dataset, tmp_path / "w", 1, extra=("--init", str(start)), channels=16) == 2
+    assert f"holds a network {NARROW_CHANNELS} channels wide, not --channels 16" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         _train(tiny_dataset, tmp_path / "f", 2, extra=("--init", str(start), "--resume"))
 
@@ -455,7 +475,8 @@ def test_the_top1_term_reaches_training_and_its_record(tiny_dataset, tmp_path):
 def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    narrow = ModelConfig("grconvnet", channels=NARROW_CHANNELS)
+    save_weights(weights, build_model(narrow), narrow)
     out = tmp_path / "eval.json"
     assert evaluate.main(["--weights", str(weights), str(weights), "--data", str(tiny_dataset), "--split", "all",
                           "--json", str(out), "--timing-images", "2", "--quiet"]) == 0
@@ -616,7 +637,8 @@ def test_the_lent_gpu_script_is_valid_bash_and_stops_before_training_when_the_bu
 def test_evaluate_with_test_time_views_records_them(tiny_dataset, tmp_path, capsys):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    narrow = ModelConfig("grconvnet", channels=NARROW_CHANNELS)
+    save_weights(weights, build_model(narrow), narrow)
     out = tmp_path / "eval.json"
     assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--views", "2",
                           "--max-images", "2", "--json", str(out), "--timing-images", "1", "--quiet"]) == 0
@@ -629,7 +651,8 @@ def test_evaluate_with_test_time_views_records_them(tiny_dataset, tmp_path, caps
 def test_evaluate_with_the_paper_quality_ranking_records_it(tiny_dataset, tmp_path):
     torch.manual_seed(0)
     weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(ModelConfig("grconvnet")), ModelConfig("grconvnet"))
+    narrow = ModelConfig("grconvnet", channels=NARROW_CHANNELS)
+    save_weights(weights, build_model(narrow), narrow)
     out = tmp_path / "eval.json"
     assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--ranking",
                           "quality", "--max-images", "2", "--json", str(out), "--timing-images", "1",

@@ -36,8 +36,10 @@ def test_the_average_follows_the_formula_on_hand_set_weights():
 
 
 def _train(data, out, steps, *extra, val_every=2):
+    # A narrow network (`--channels 8`): the same training code, about ten times faster than the paper's 32.
     return train.main(["--model", "grconvnet", "--data", str(data), "--out", str(out), "--steps", str(steps),
-                       "--batch-size", "2", "--val-every", str(val_every), "--seed", "0", "--workers", "0", "--quiet", *extra])
+                       "--batch-size", "2", "--val-every", str(val_every), "--seed", "0", "--workers", "0",
+                       "--channels", "8", "--quiet", *extra])
 
 
 def test_training_with_the_average_keeps_it_and_leaves_the_trained_weights_as_without(tiny_dataset, tmp_path):
