@@ -78,7 +78,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--model", choices=MODEL_NAMES, default="cegrnet", help="network to train (default: cegrnet)")
     p.add_argument("--channels", type=int, default=ModelConfig().channels,
                    help="network width: channels of the first convolutions (default: 32, the paper's; a narrower "
-                        "network trains faster and less well; --init and --resume need the width of their weights)")
+                        "network trains faster; --init and --resume need the width of their weights)")
     p.add_argument("--data", required=True, type=Path, help="dataset root (cell, Cornell or Jacquard layout)")
     p.add_argument("--out", type=Path, default=None, help="run directory (default: runs/MODEL)")
     p.add_argument("--steps", type=int, default=3000, help="optimiser steps (default: 3000)")
@@ -464,9 +464,10 @@ def train(args: argparse.Namespace) -> dict:
         ckpt = torch.load(last_path, map_location="cpu", weights_only=True)
         if ckpt["model"] != args.model:
             raise PerceptionError(f"--resume: {last_path} is a {ckpt['model']} run, not {args.model}")
-        if ckpt.get("channels", ModelConfig().channels) != args.channels:
-            raise PerceptionError(f"--resume: {last_path} is a run {ckpt.get('channels', ModelConfig().channels)} "
-                                  f"channels wide, not --channels {args.channels}")
+        run_channels = ckpt.get("channels", ModelConfig().channels)  # runs from before --channels are 32 wide
+        if run_channels != args.channels:
+            raise PerceptionError(f"--resume: {last_path} is a run {run_channels} channels wide, "
+                                  f"not --channels {args.channels}")
         load_state_into(model, ckpt["state_dict"], source=str(last_path))
         optimizer.load_state_dict(ckpt["optimizer"])
         torch.set_rng_state(ckpt["torch_rng"])
@@ -565,8 +566,8 @@ def train(args: argparse.Namespace) -> dict:
                     save_weights(out / "best.pt", kept, config, {"step": state["step"], "validation": record,
                                                                  "command": command})
                 state["wall_seconds"] = time.perf_counter() - t_start
-                torch.save({"model": args.model, "channels": args.channels, "state_dict": model.state_dict(), "optimizer": optimizer.state_dict(),
-                            "torch_rng": torch.get_rng_state(), "state": state,
+                torch.save({"model": args.model, "channels": args.channels, "state_dict": model.state_dict(),
+                            "optimizer": optimizer.state_dict(), "torch_rng": torch.get_rng_state(), "state": state,
                             "weight_average": average.state_dict() if average is not None else None}, last_path)
                 bar.write(f"step {state['step']}: val grasp {100 * (record['grasp_accuracy'] or 0):.1f} %, "
                           f"class {100 * (record['class_accuracy'] or 0):.1f} %"
