@@ -20,7 +20,7 @@ import torch
 
 from perception.exceptions import PerceptionError
 from perception.models import ModelConfig
-from perception.weights_io import WeightsError, load_weights, save_weights
+from perception.weights_io import load_weights, save_weights
 
 
 def file_sha256(path: Path) -> str:
@@ -29,25 +29,9 @@ def file_sha256(path: Path) -> str:
 
 
 def average_state_dicts(states: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
-    """The element-wise mean of same-keyed state dicts (floating tensors); integer tensors from the first."""
-    if not states:
-        raise ValueError("nothing to average")
-    first = states[0]
-    for i, state in enumerate(states[1:], start=1):
-        if set(state) != set(first):
-            raise ValueError(f"state dict {i} has other tensors than the first")
-        shapes = [k for k in first if tuple(state[k].shape) != tuple(first[k].shape)]
-        if shapes:
-            raise ValueError(f"state dict {i}: {shapes[0]} is {tuple(state[shapes[0]].shape)}, "
-                             f"not {tuple(first[shapes[0]].shape)}")
-    out = {}
-    for key, value in first.items():
-        if value.is_floating_point():
-            mean = torch.stack([s[key].to(torch.float64) for s in states]).mean(dim=0)
-            out[key] = mean.to(value.dtype)
-        else:
-            out[key] = value.clone()
-    return out
+    """The element-wise mean of state dicts of one architecture (floating tensors); integer tensors from the first."""
+    return {key: torch.stack([s[key].to(torch.float64) for s in states]).mean(dim=0).to(value.dtype)
+            if value.is_floating_point() else value.clone() for key, value in states[0].items()}
 
 
 def average_weights_files(paths: list[Path], out: Path) -> ModelConfig:
@@ -87,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         config = average_weights_files(args.weights, args.out)
-    except (PerceptionError, WeightsError, ValueError) as exc:
+    except PerceptionError as exc:  # WeightsError is one
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"{args.out}: the average of {len(args.weights)} {config.name} weights files")

@@ -441,10 +441,11 @@ def train(args: argparse.Namespace) -> dict:
     model = build_model(config)
     if args.init is not None:
         init = read_weights_file(args.init)
-        if init.get("config", {}).get("name") != args.model:
-            raise PerceptionError(f"--init: {args.init} holds a {init.get('config', {}).get('name')!r} network, "
+        init_config = init.get("config", {})
+        if init_config.get("name") != args.model:
+            raise PerceptionError(f"--init: {args.init} holds a {init_config.get('name')!r} network, "
                                   f"not --model {args.model}")
-        init_channels = init.get("config", {}).get("channels", ModelConfig().channels)
+        init_channels = init_config.get("channels", ModelConfig().channels)
         if init_channels != args.channels:
             raise PerceptionError(f"--init: {args.init} holds a network {init_channels} channels wide, "
                                   f"not --channels {args.channels}")
