@@ -26,6 +26,7 @@ from cell.cli import user_errors
 from cell.waste import load_catalog
 from cell.config import CellConfig
 from cell.world import build_cell
+from perception.output_paths import writable_file
 
 
 def _time_calls(fn, repeats: int) -> np.ndarray:
@@ -108,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--episode-objects", type=int, default=60, help="objects in the timed episode (default %(default)s)")
     parser.add_argument("--skip-motion", action="store_true", help="only physics and rendering")
     parser.add_argument("--objects-dir", default=None, metavar="DIR", help="spawn user meshes from DIR/catalog.json")
-    parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")
+    parser.add_argument("--json", type=writable_file, default=None, metavar="PATH",
+                        help="also write the figures as JSON")
     args = parser.parse_args(argv)
     if args.objects < 0 or args.steps < 100 or args.repeats < 1:
         parser.error("need --objects >= 0, --steps >= 100, --repeats >= 1")

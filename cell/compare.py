@@ -28,6 +28,7 @@ from cell.episode import EpisodeConfig
 from cell.exceptions import ConfigError
 from cell.planners import COMPARED_BY_DEFAULT, PLANNER_NAMES, make_planner
 from cell.run_episode import parse_targets
+from perception.output_paths import writable_directory
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -103,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--missing-depth", type=float, default=0.0, metavar="FRACTION",
                         help="fraction of depth pixels missing")
     parser.add_argument("--no-randomize", action="store_true", help="nominal lighting, colours and camera pose")
-    parser.add_argument("--out", default="out/compare", metavar="DIR", help="output directory (default %(default)s)")
+    parser.add_argument("--out", type=writable_directory, default="out/compare", metavar="DIR",
+                        help="output directory (default %(default)s)")
     parser.add_argument("--jobs", type=int, default=1, metavar="N",
                         help="episodes run at a time, in separate processes (default %(default)s)")
     args = parser.parse_args(argv)
@@ -135,7 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     text = table(rows)
     (out / "comparison.md").write_text(text + "\n")
     (out / "comparison.json").write_text(json.dumps(
-        {"config": vars(args), "episodes": results, "pooled": {p: pooled(results[p]) for p in planners}}, indent=1))
+        {"config": vars(args), "episodes": results, "pooled": {p: pooled(results[p]) for p in planners}}, indent=1,
+        default=str))  # the paths among the arguments as text
     print(text)
     print(f"wrote {out}/comparison.md and {out}/comparison.json")
     return 0

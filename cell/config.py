@@ -114,6 +114,8 @@ class CellConfig:
 
     def validate(self) -> "CellConfig":
         """Raise ConfigError naming the first bad value; return self."""
+        if self.seed < 0:
+            raise ConfigError(f"the seed must be a non-negative integer, got {self.seed}")
         check_belt_speed(self.conveyor.speed_mps)
         cam = self.camera
         if not (16 <= cam.width_px <= 4096 and 16 <= cam.height_px <= 4096):

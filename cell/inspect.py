@@ -21,6 +21,7 @@ from PIL import Image
 from cell.camera import Observation
 from cell.cli import add_cell_arguments, config_from_args, user_errors
 from cell.world import STREAM_APPEARANCE, Cell, build_cell, stream_rng
+from perception.output_paths import writable_directory
 
 
 def colorize_depth(depth_m: np.ndarray) -> np.ndarray:
@@ -90,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cell.inspect", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_cell_arguments(parser)
-    parser.add_argument("--out", default="out/inspect", metavar="DIR", help="output directory (default %(default)s)")
+    parser.add_argument("--out", type=writable_directory, default="out/inspect", metavar="DIR",
+                        help="output directory (default %(default)s)")
     parser.add_argument("--objects", type=int, default=8, metavar="N", help="objects in the scene (default %(default)s)")
     args = parser.parse_args(argv)
     if args.objects < 0:

@@ -24,6 +24,7 @@ from cell.episode import EpisodeConfig
 from cell.exceptions import ConfigError
 from cell.planners import DEFAULT_PLANNER, PLANNER_NAMES
 from cell.waste import CATEGORIES
+from perception.output_paths import writable_directory, writable_file
 
 
 def parse_targets(text: str | None) -> tuple[str, ...] | None:
@@ -55,12 +56,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated categories to pick, or 'all' (default: those with a sorting bin)")
     parser.add_argument("--arrival-rate", type=float, default=None, metavar="PER_S",
                         help="mean objects per second entering the belt (default 0.25)")
-    parser.add_argument("--record", default=None, metavar="PATH.mp4", help="film the episode to an MP4 file")
-    parser.add_argument("--out", default="out/episode", metavar="DIR", help="output directory (default %(default)s)")
+    parser.add_argument("--record", type=writable_file, default=None, metavar="PATH.mp4",
+                        help="film the episode to an MP4 file")
+    parser.add_argument("--out", type=writable_directory, default="out/episode", metavar="DIR",
+                        help="output directory (default %(default)s)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--viewer", action="store_true", help="watch and steer the episode in a browser (viser)")
     parser.add_argument("--port", type=int, default=8080, help="port of the viewer on 127.0.0.1 (default %(default)s)")
-    parser.add_argument("--save-states", default=None, metavar="DIR",
+    parser.add_argument("--save-states", type=writable_directory, default=None, metavar="DIR",
                         help="record the episode to DIR for `python -m cell.replay DIR`")
     add_cell_arguments(parser)
     args = parser.parse_args(argv)

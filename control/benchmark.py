@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -126,6 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.targets < 1 or args.segments < 1:
         parser.error("--targets and --segments must be at least 1")
+    if args.seed < 0:
+        parser.error("--seed must be >= 0")
+    if args.json is not None and not args.json.parent.is_dir():
+        parser.error(f"--json {args.json}: the folder {args.json.parent} does not exist")
 
     r = run_benchmark(seed=args.seed, n_targets=args.targets, n_segments=args.segments)
     ik_ok = "ok" if r.ik_median_ms <= 1.0 else "ABOVE the 1 ms target"
@@ -139,7 +144,11 @@ def main(argv: list[str] | None = None) -> int:
     payload = json.dumps(asdict(r), indent=2)
     print(payload)
     if args.json is not None:
-        args.json.write_text(payload + "\n")
+        try:
+            args.json.write_text(payload + "\n")
+        except OSError as exc:
+            print(f"error: cannot write {args.json} ({exc.strerror})", file=sys.stderr)
+            return 2
     return 0
 
 

@@ -20,6 +20,7 @@ import torch
 
 from perception.exceptions import PerceptionError
 from perception.models import ModelConfig
+from perception.output_paths import writable_file
 from perception.weights_io import load_weights, save_weights
 
 
@@ -57,7 +58,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("weights", nargs="+", type=Path, help="weights files of one architecture (two or more)")
-    p.add_argument("--out", type=Path, required=True, help="the averaged weights file to write")
+    p.add_argument("--out", type=writable_file, required=True, help="the averaged weights file to write")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     args = p.parse_args(argv)
     if args.out.exists() and not args.force:

@@ -41,6 +41,7 @@ from perception.grasp_dataset import GraspDataset
 from perception.grasp_decoding import decode_grasps, postprocess
 from perception.grasp_network import GraspNetwork
 from perception.model_flops import convolution_flops
+from perception.output_paths import writable_file
 from perception.rectangle_metric import angle_difference_rad
 from perception.weights_io import load_weights
 
@@ -135,7 +136,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"timed forward passes per setting (default: {REPEATS}; an emulated fast path: "
                         f"{EMULATED_REPEATS})")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
-    p.add_argument("--json", type=Path, default=None, help="write the figures here")
+    p.add_argument("--json", type=writable_file, default=None, help="write the figures here")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
     if args.images < 1 or (args.repeats is not None and args.repeats < 1):

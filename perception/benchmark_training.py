@@ -33,6 +33,7 @@ from perception.experiment_data import dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset, collate_grasp_batch
 from perception.losses import LossWeights, grasp_loss
 from perception.models import MODEL_NAMES, ModelConfig, build_model
+from perception.output_paths import writable_file
 
 
 def time_loader(dataset: GraspDataset, items: int) -> dict:
@@ -84,7 +85,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--steps", type=int, default=6500, help="run length for the estimate (default: 6500, the card's)")
     p.add_argument("--workers", type=int, default=1, help="loader processes assumed for the estimate (default: 1)")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
-    p.add_argument("--json", type=Path, default=None, help="write the figures here")
+    p.add_argument("--json", type=writable_file, default=None, help="write the figures here")
     args = p.parse_args(argv)
     for name in ("batch_size", "items", "repeats", "steps", "workers"):
         if getattr(args, name) < 1:

@@ -28,6 +28,7 @@ from perception.exceptions import PerceptionError
 from perception.formats import cell_format, cornell, jacquard
 from perception.formats.autodetect import LAYOUTS, count_samples, detect_layout, iter_layout
 from perception.formats.sample import GraspSample
+from perception.output_paths import writable_directory, writable_file
 
 _CORNELL_STEM = re.compile(r"pcd\d+")
 
@@ -100,8 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      epilog="The source layout is detected from its label files.")
     parser.add_argument("--to", required=True, choices=LAYOUTS, help="layout to write")
     parser.add_argument("src", type=Path, help="source dataset directory (Cornell, Jacquard or cell layout)")
-    parser.add_argument("dst", type=Path, help="destination directory (created; must be new or empty)")
-    parser.add_argument("--summary-json", type=Path, default=None, help="also write the summary as JSON here")
+    parser.add_argument("dst", type=writable_directory, help="destination directory (created; must be new or empty)")
+    parser.add_argument("--summary-json", type=writable_file, default=None, help="also write the summary as JSON here")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 

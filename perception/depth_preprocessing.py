@@ -27,6 +27,9 @@ DEPTH_CLIP_M = 0.25
 FILL_SMOOTHING_SIGMA_PX = 1.0
 #: RGB normalisation: value / 127.5 - 1 maps 0..255 to [-1, 1], the same range as the depth input.
 RGB_SCALE = 127.5
+#: Largest median depth (m) taken as metres: a grasp camera is not this far from its scene, so a larger median is
+#: depth in millimetres (the raw unit of many RGB-D sensors), which would be clipped into a flat image.
+MAX_MEDIAN_DEPTH_M = 20.0
 
 
 def missing_depth_mask(depth_m: np.ndarray) -> np.ndarray:
@@ -84,12 +87,16 @@ def preprocess_depth(depth_m: np.ndarray) -> np.ndarray:
         float32 (H, W) in [-1, 1], no NaN.
 
     Raises:
-        DepthPreprocessingError: not a 2-D image, or not a single valid pixel.
+        DepthPreprocessingError: not a 2-D image, not a single valid pixel, or a median over
+            MAX_MEDIAN_DEPTH_M (depth in millimetres).
     """
     d = _as_depth_image(depth_m)
     missing = missing_depth_mask(d)
     filled = _fill(d, missing)
     median_m = np.float32(_median(d[~missing]))
+    if median_m > MAX_MEDIAN_DEPTH_M:
+        raise DepthPreprocessingError(f"the median depth is {median_m:g}, more than {MAX_MEDIAN_DEPTH_M:g} m: depth "
+                                      "must be in metres (divide a depth image in millimetres by 1000)")
     filled -= median_m
     filled *= np.float32(1.0 / DEPTH_CLIP_M)
     return np.clip(filled, -1.0, 1.0, out=filled)

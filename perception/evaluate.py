@@ -36,6 +36,7 @@ from perception.grasp_decoding import DEFAULT_RANKING, RANKINGS
 from perception.grasp_evaluation import NEAR_LABEL_PX, evaluate_network, time_inference
 from perception.grasp_network import GraspNetwork
 from perception.models import count_parameters
+from perception.output_paths import writable_file
 from perception.weights_io import read_weights_file
 
 
@@ -47,7 +48,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--split", choices=("image", "object", "all", "val"), default="image",
                    help="which images to score (default: image)")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
-    p.add_argument("--json", type=Path, default=None, help="write the results here")
+    p.add_argument("--json", type=writable_file, default=None, help="write the results here")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision")
     p.add_argument("--convolution", choices=fast_path.CONVOLUTIONS, default="auto",
                    help="the last 9x9 layer by direct convolution or by FFT (perception.fft_convolution; the same fp32 "
@@ -63,6 +64,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     args = p.parse_args(argv)
     if args.max_images is not None and args.max_images < 1:
         p.error("--max-images must be >= 1")
+    if args.split_seed < 0:
+        p.error("--split-seed must be >= 0")
+    if args.timing_images < 1:
+        p.error("--timing-images must be >= 1")
+    if args.threads is not None and args.threads < 1:
+        p.error("--threads must be >= 1")
     return args
 
 

@@ -29,6 +29,7 @@ from perception.detection.metrics import format_table
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts
 from perception.formats.image_files import read_depth_tiff, read_rgb_png
+from perception.output_paths import writable_file
 
 SPLITS = {"image": ["test_image"], "object": ["test_object"], "all": ["test_image", "test_object"]}
 CARD_MARK = "<!-- evaluate_detector -->"
@@ -44,15 +45,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--split", choices=sorted(SPLITS), default="all", help="held-out part(s) to score (default: all)")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split; must be the training one (default: 0)")
     p.add_argument("--seed", type=int, default=0, help="torch seed (evaluation is deterministic; kept for the CLI contract)")
-    p.add_argument("--json", type=Path, default=None, help="write the metrics here as JSON")
-    p.add_argument("--card", type=Path, default=None, help="add / replace the test tables in this model card")
+    p.add_argument("--json", type=writable_file, default=None, help="write the metrics here as JSON")
+    p.add_argument("--card", type=writable_file, default=None, help="add / replace the test tables in this model card")
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto", help="inference precision (default: auto)")
     p.add_argument("--score-threshold", type=float, default=SCORE_THRESHOLD,
                    help=f"operating point of precision / recall (default: {SCORE_THRESHOLD})")
     p.add_argument("--threads", type=int, default=2, help="torch threads (default: 2)")
     p.add_argument("--timing-frames", type=int, default=50, help="frames timed per precision (0: no timing; default: 50)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.split_seed < 0:
+        p.error("--split-seed must be >= 0")
+    return args
 
 
 def _card_section(results: dict) -> str:

@@ -43,6 +43,7 @@ from tqdm import tqdm
 
 from perception import fast_path
 from perception.batchnorm_statistics import reestimate_batchnorm
+from perception.output_paths import writable_directory, writable_file
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import PerceptionError
 from perception.experiment_data import (RepeatedSamples, SamplesOnDisk, clutter_repeat_counts, dataset_parts,
@@ -80,7 +81,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="network width: channels of the first convolutions (default: 32, the paper's; a narrower "
                         "network trains faster; --init and --resume need the width of their weights)")
     p.add_argument("--data", required=True, type=Path, help="dataset root (cell, Cornell or Jacquard layout)")
-    p.add_argument("--out", type=Path, default=None, help="run directory (default: runs/MODEL)")
+    p.add_argument("--out", type=writable_directory, default=None, help="run directory (default: runs/MODEL)")
     p.add_argument("--steps", type=int, default=3000, help="optimiser steps (default: 3000)")
     p.add_argument("--batch-size", type=int, default=8, help="images per step (default: 8, as the paper)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default: 1e-3)")
@@ -163,7 +164,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--angle-target", choices=ANGLE_TARGETS, default="owner",
                    help="what the angle and width terms measure against: the label that owns the pixel in the maps, "
                         "or the covering label nearest the prediction (see perception.losses; default: owner)")
-    p.add_argument("--weights-out", type=Path, default=None, help="copy the best weights here at the end")
+    p.add_argument("--weights-out", type=writable_file, default=None, help="copy the best weights here at the end")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
     for name in ("steps", "batch_size", "val_every"):
@@ -171,6 +172,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     if args.workers < 0:
         p.error("--workers must be >= 0")
+    for name in ("seed", "split_seed"):
+        if getattr(args, name) < 0:
+            p.error(f"--{name.replace('_', '-')} must be >= 0")
     if args.val_images is not None and args.val_images < 1:
         p.error("--val-images must be >= 1")
     if not args.lr > 0:

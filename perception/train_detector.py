@@ -41,6 +41,7 @@ from perception.detection.evaluation import evaluate_detector_on
 from perception.detection.loss import DetectionLoss
 from perception.detection.model import YoloDetector, count_parameters
 from perception.detection.weights import load_detector, save_detector
+from perception.output_paths import writable_directory, writable_file
 from perception.training_run import card_fields, card_summary, dataset_seed, write_run_outputs
 from perception.exceptions import DatasetError, PerceptionError
 from perception.experiment_data import dataset_parts, extra_set_records, extra_training_sets
@@ -53,7 +54,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--data", required=True, type=Path, help="cell dataset root (scene_XXXXX/ with rgb.png, boxes.json)")
-    p.add_argument("--out", type=Path, default=Path("runs/detector"), help="run directory (default: runs/detector)")
+    p.add_argument("--out", type=writable_directory, default=Path("runs/detector"),
+                   help="run directory (default: runs/detector)")
     p.add_argument("--steps", type=int, default=4000, help="optimiser steps (default: 4000)")
     p.add_argument("--batch", "--batch-size", dest="batch", type=int, default=32, help="images per step (default: 32)")
     p.add_argument("--lr", type=float, default=2e-3, help="peak AdamW learning rate (default: 2e-3)")
@@ -83,7 +85,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
     p.add_argument("--threads", type=int, default=2, help="torch threads (default: 2)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
-    p.add_argument("--weights-out", type=Path, default=None, help="copy the best weights here at the end (+ model card)")
+    p.add_argument("--weights-out", type=writable_file, default=None,
+                   help="copy the best weights here at the end (+ model card)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
     for name in ("steps", "batch", "val_every", "threads"):
@@ -91,6 +94,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     if args.warmup < 0:
         p.error("--warmup must be >= 0")
+    for name in ("seed", "split_seed"):
+        if getattr(args, name) < 0:
+            p.error(f"--{name.replace('_', '-')} must be >= 0")
     return args
 
 

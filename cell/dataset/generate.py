@@ -11,10 +11,12 @@ Per scene `DIR/scene_XXXXX/`:
     instances.png    uint16 instance ids, 0 background (cell instance id + 1)
     scene.json       K, T_world_cam, belt height, objects with world poses and label counts
 and `DIR/dataset_card.json` + `DIR/README.md` (config, counts per category, label statistics, timing,
-verification). Scene i depends only on (seed, i): the object pool comes from (seed, i // scenes_per_pool)
-and everything else from (seed, i). Scenes of one pool share object shapes, so scene.json carries
+verification), and `DIR/dataset_settings.json` (the settings the scenes depend on, written first). Scene i
+depends only on (seed, i): the object pool comes from (seed, i // scenes_per_pool) and everything else from
+(seed, i). Scenes of one pool share object shapes, so scene.json carries
 "object_key": "pool_XXXXX" for object-wise splits (`perception.formats.cell_format` reads it). A scene directory is written under a temporary name and renamed, so an
-interrupted run resumes where it stopped (complete scenes are skipped).
+interrupted run resumes where it stopped (complete scenes are skipped); a run into a directory of scenes made with
+other settings, or with more scenes than --scenes, is refused.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from cell.config import CLUTTER_LEVELS, CellConfig
 from cell.dataset.labels import ObjectLabels, scene_labels
 from cell.exceptions import CellError
 from cell.waste import CATEGORIES, CatalogError
+from perception.output_paths import writable_directory
 
 SCENE_FILES = ("rgb.png", "depth.tiff", "grasps.txt", "boxes.json", "instances.png", "scene.json")
 MIXED_CLUTTER = "mixed"
@@ -73,6 +76,40 @@ def scene_name(index: int) -> str:
 
 def scene_complete(directory: Path) -> bool:
     return all((directory / f).is_file() for f in SCENE_FILES)
+
+
+SCENE_SETTINGS = ("seed", "clutter", "objects_dir", "width_px", "height_px", "min_objects", "max_objects",
+                  "scenes_per_pool", "settle_s")
+"""The settings a scene's files depend on: a run into a directory that holds scenes must repeat them."""
+SETTINGS_FILE = "dataset_settings.json"
+"""Written before the first scene is rendered, so that an interrupted run can be checked when it resumes."""
+
+
+def scene_settings(cfg: DatasetConfig) -> dict:
+    return {name: getattr(cfg, name) for name in SCENE_SETTINGS}
+
+
+def check_existing_scenes(root: Path, cfg: DatasetConfig) -> None:
+    """Raise CellError unless the scenes already in `root` were made with `cfg`'s scene settings and all lie
+    among its first `cfg.scenes`: resuming never mixes two datasets or leaves scenes out of the card."""
+    indices = sorted(int(p.name[6:]) for p in root.glob("scene_*") if p.is_dir() and p.name[6:].isdigit())
+    if not indices:
+        return
+    if (root / SETTINGS_FILE).is_file():
+        recorded = json.loads((root / SETTINGS_FILE).read_text())
+    elif (root / "dataset_card.json").is_file():
+        recorded = json.loads((root / "dataset_card.json").read_text())["config"]
+    else:
+        raise CellError(f"{root} holds {len(indices)} scene directories but no record of the settings they were "
+                        f"made with ({SETTINGS_FILE} or dataset_card.json); choose another --out")
+    differ = [f"{name} {recorded.get(name)!r} there, {value!r} now" for name, value in scene_settings(cfg).items()
+              if recorded.get(name) != value]
+    if differ:
+        raise CellError(f"{root} holds scenes made with other settings ({'; '.join(differ)}): repeat them to "
+                        "resume that dataset, or choose another --out")
+    if indices[-1] >= cfg.scenes:
+        raise CellError(f"{root} holds scenes up to {scene_name(indices[-1])}; with --scenes {cfg.scenes} the card "
+                        f"would leave them out: give --scenes {indices[-1] + 1} or more, or choose another --out")
 
 
 def object_key(pool_index: int) -> str:
@@ -457,7 +494,8 @@ def verify_labels(cfg: DatasetConfig, m: int, *, progress: bool = True) -> dict:
 # --- CLI ------------------------------------------------------------------------------------------------------
 def build_parser(prog: str = "python -m perception.make_dataset") -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", required=True, metavar="DIR", help="dataset directory (created; existing scenes kept)")
+    p.add_argument("--out", type=writable_directory, required=True, metavar="DIR",
+                   help="dataset directory (created; existing scenes kept)")
     p.add_argument("--scenes", type=int, default=100, metavar="N", help="number of scenes (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="dataset seed (default %(default)s)")
     p.add_argument("--clutter", choices=(MIXED_CLUTTER, *CLUTTER_LEVELS), default=MIXED_CLUTTER,
@@ -479,6 +517,8 @@ def config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) 
         parser.error(f"--scenes must be >= 1, got {args.scenes}")
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
     if args.verify < 0:
         parser.error(f"--verify must be >= 0, got {args.verify}")
     if args.scenes_per_pool < 1:
@@ -493,15 +533,7 @@ def config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) 
         parser.error(f"--objects must look like 3-10, got {args.objects!r}")
     if not 1 <= lo <= hi <= 30:
         parser.error(f"--objects needs 1 <= MIN <= MAX <= 30, got {args.objects!r}")
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        parser.error(f"--out {out} is not a writable directory ({exc.strerror or exc})")
-    return DatasetConfig(out=str(out), scenes=args.scenes, seed=args.seed, clutter=args.clutter,
+    return DatasetConfig(out=str(args.out), scenes=args.scenes, seed=args.seed, clutter=args.clutter,
                          objects_dir=args.objects_dir, workers=args.workers, verify=args.verify, width_px=w,
                          height_px=h, min_objects=lo, max_objects=hi, scenes_per_pool=args.scenes_per_pool)
 
@@ -509,8 +541,11 @@ def config_from_args(parser: argparse.ArgumentParser, args: argparse.Namespace) 
 def run(cfg: DatasetConfig, *, progress: bool = True) -> dict:
     """Generate, (optionally) verify, write the card; returns the card."""
     cell_config(cfg, 0)  # validate the cell settings before any work
-    result = generate(cfg, progress=progress)
     root = Path(cfg.out)
+    check_existing_scenes(root, cfg)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / SETTINGS_FILE).write_text(json.dumps(scene_settings(cfg), indent=2))
+    result = generate(cfg, progress=progress)
     stats = dataset_statistics(root, cfg.scenes)
     verification = verify_labels(cfg, cfg.verify, progress=progress) if cfg.verify else None
     return write_card(root, cfg, stats, result, verification)

@@ -28,6 +28,7 @@ from cell.cli import user_errors
 from cell.config import CellConfig
 from cell.episode import EpisodeConfig
 from cell.world import OBSERVE_Q_RAD
+from perception.output_paths import writable_file
 
 
 def _stats(ms: list[float]) -> dict:
@@ -99,10 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=300, help="view frames to time (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--browser", action="store_true", help="connect headless Chromium while timing")
-    parser.add_argument("--json", default=None, metavar="PATH", help="also write the figures as JSON")
+    parser.add_argument("--json", type=writable_file, default=None, metavar="PATH",
+                        help="also write the figures as JSON")
     args = parser.parse_args(argv)
     if args.objects < 0 or args.frames < 10:
         parser.error("need --objects >= 0 and --frames >= 10")
+    if args.seed < 0:
+        parser.error("--seed must be >= 0")
     with user_errors():
         r = run_benchmark(n_objects=args.objects, frames=args.frames, seed=args.seed, browser=args.browser)
     print(f"viewer, {r['objects']} objects on a moving belt, arm moving, browser "

@@ -102,6 +102,7 @@ def test_verify_runs_grasp_trials_and_reports_a_hold_fraction(tmp_path, capsys):
     (["--scenes", "0"], "--scenes must be >= 1"),
     (["--workers", "0"], "--workers must be >= 1"),
     (["--size", "big"], "--size must look like"),
+    (["--seed", "-1"], "--seed must be >= 0"),
 ])
 def test_bad_arguments_give_a_clear_error(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as exc:
@@ -116,7 +117,7 @@ def test_an_unwritable_out_directory_gives_a_clear_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--out", str(blocker / "ds"), "--scenes", "1"])
     assert exc.value.code == 2
-    assert "not a writable directory" in capsys.readouterr().err
+    assert f"cannot write {blocker / 'ds'}: {blocker} is not a folder" in capsys.readouterr().err
 
 
 def test_the_perception_shim_runs_the_generator(tmp_path):
@@ -154,3 +155,26 @@ def test_a_scene_does_not_depend_on_the_scenes_rendered_before_it():
     for a, b in zip(late.objects, first.objects):
         np.testing.assert_array_equal(a["pos_m"], b["pos_m"])
     assert [len(lab.rectangles) for lab in late.labels] == [len(lab.rectangles) for lab in first.labels]
+
+
+def test_a_run_into_a_dataset_of_other_settings_or_more_scenes_is_refused(dataset, capsys):
+    out, card = dataset
+    before = (out / "dataset_card.json").read_text()
+    for args, message in [(["--seed", "6", "--scenes", "3"], "seed 5 there, 6 now"),
+                          (["--seed", "5", "--scenes", "3", "--size", "640x480"], "width_px 320 there, 640 now"),
+                          (["--seed", "5", "--scenes", "2"], "give --scenes 3 or more")]:
+        assert main(["--out", str(out), "--size", "320x240", *args]) == 2, args
+        assert message in capsys.readouterr().err
+    assert (out / "dataset_card.json").read_text() == before  # nothing rewritten
+    assert json.loads((out / "dataset_settings.json").read_text())["seed"] == 5
+
+
+def test_an_interrupted_run_is_checked_against_the_settings_written_before_its_first_scene(tmp_path, capsys):
+    out = tmp_path / "a"
+    run(DatasetConfig(out=str(out), scenes=1, seed=5, **SIZE), progress=False)
+    (out / "dataset_card.json").unlink()  # as if interrupted before the card
+    assert main(["--out", str(out), "--scenes", "1", "--seed", "7", "--size", "320x240"]) == 2
+    assert "seed 5 there, 7 now" in capsys.readouterr().err
+    (out / "dataset_settings.json").unlink()  # no record at all
+    assert main(["--out", str(out), "--scenes", "1", "--seed", "5", "--size", "320x240"]) == 2
+    assert "no record of the settings" in capsys.readouterr().err

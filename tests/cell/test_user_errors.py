@@ -57,3 +57,30 @@ def test_user_meshes_are_spawned_instead_of_procedural_objects(tmp_path):
     assert len(scene["objects"]) >= 2
     assert {o["category"] for o in scene["objects"]} <= {"other", "metal_can"}
     assert all(o["source"] != "procedural" for o in scene["objects"])
+
+
+@pytest.mark.parametrize("module, args", [
+    ("cell.run_episode", ["--seed", "-1"]),
+    ("cell.compare", ["--seeds", "-1", "--planners", "oracle"]),
+    ("cell.benchmark", ["--seed", "-1"]),
+    ("cell.viewer.benchmark", ["--seed", "-1"]),
+    ("control.benchmark", ["--seed", "-1"]),
+])
+def test_a_negative_seed_is_refused(capsys, module, args):
+    import importlib
+
+    with pytest.raises(SystemExit) as exc:
+        code = importlib.import_module(module).main(args)
+        raise SystemExit(code)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "seed" in err and "Traceback" not in err
+
+
+def test_an_output_folder_under_a_file_is_refused_before_the_episode(capsys, tmp_path):
+    from cell.run_episode import main as run_episode_main
+
+    (tmp_path / "a_file").write_text("")
+    with pytest.raises(SystemExit) as exc:
+        run_episode_main(["--out", str(tmp_path / "a_file" / "episode")])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "argument --out: cannot write" in err and "Traceback" not in err

@@ -46,6 +46,12 @@ def test_a_depth_image_without_any_valid_pixel_is_an_error():
         preprocess_depth(np.zeros((8, 8), np.float32))
 
 
+def test_depth_in_millimetres_is_an_error_naming_the_unit():
+    with pytest.raises(DepthPreprocessingError, match="must be in metres"):
+        preprocess_depth(np.full((8, 8), 800, np.uint16))
+    assert preprocess_depth(np.full((8, 8), 19.0, np.float32)).max() == 0.0  # far, but metres
+
+
 def test_rgb_is_scaled_to_minus_one_one_channels_first():
     rgb = np.zeros((4, 5, 3), np.uint8)
     rgb[..., 0] = 255

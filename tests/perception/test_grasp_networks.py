@@ -605,6 +605,21 @@ def test_training_on_a_device_that_is_not_there_is_a_usage_error(tiny_dataset, t
     assert exit_info.value.code == 2 and "--device" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("module, args", [
+    ("train", ["--model", "cegrnet", "--out", "x", "--seed", "-1"]),
+    ("train", ["--model", "cegrnet", "--out", "x", "--split-seed", "-2"]),
+    ("train_detector", ["--out", "x", "--seed", "-1"]),
+    ("evaluate", ["--weights", "x.pt", "--split", "all", "--split-seed", "-1"]),
+    ("evaluate_detector", ["--split", "all", "--split-seed", "-1"]),
+])
+def test_a_negative_seed_is_a_usage_error(tmp_path, capsys, module, args):
+    import importlib
+
+    with pytest.raises(SystemExit) as exit_info:
+        importlib.import_module(f"perception.{module}").main(["--data", str(tmp_path), *args])
+    assert exit_info.value.code == 2 and "seed must be >= 0" in capsys.readouterr().err
+
+
 def test_the_training_benchmark_times_loading_and_a_step_and_estimates_a_run(tiny_dataset, tmp_path, capsys):
     from perception import benchmark_training
 
