@@ -187,12 +187,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--bn-images re-estimates every BatchNorm layer; --train-only freezes them: use one of them")
     if not 0 <= args.ema_decay < 1:
         p.error("--ema-decay must be in [0, 1) (0: off)")
-    if not args.hard_quality_weight >= 0:
-        p.error("--hard-quality-weight must be >= 0")
-    if not args.ungraspable_weight >= 0:
-        p.error("--ungraspable-weight must be >= 0")
-    if not args.top1_weight >= 0:
-        p.error("--top1-weight must be >= 0")
+    for name in ("sparsity", "class_weight", "background_weight", "hard_quality_weight", "ungraspable_weight",
+                 "top1_weight"):
+        if not getattr(args, name) >= 0:
+            p.error(f"--{name.replace('_', '-')} must be >= 0")
     if not args.top1_temperature > 0:
         p.error("--top1-temperature must be > 0")
     if not 0 < args.hard_quality_fraction <= 1:

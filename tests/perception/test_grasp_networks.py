@@ -605,19 +605,23 @@ def test_training_on_a_device_that_is_not_there_is_a_usage_error(tiny_dataset, t
     assert exit_info.value.code == 2 and "--device" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("module, args", [
-    ("train", ["--model", "cegrnet", "--out", "x", "--seed", "-1"]),
-    ("train", ["--model", "cegrnet", "--out", "x", "--split-seed", "-2"]),
-    ("train_detector", ["--out", "x", "--seed", "-1"]),
-    ("evaluate", ["--weights", "x.pt", "--split", "all", "--split-seed", "-1"]),
-    ("evaluate_detector", ["--split", "all", "--split-seed", "-1"]),
+@pytest.mark.parametrize("module, args, message", [
+    ("train", ["--model", "cegrnet", "--out", "x", "--seed", "-1"], "--seed must be >= 0"),
+    ("train", ["--model", "cegrnet", "--out", "x", "--split-seed", "-2"], "--split-seed must be >= 0"),
+    ("train", ["--model", "cegrnet", "--out", "x", "--sparsity", "-1"], "--sparsity must be >= 0"),
+    ("train", ["--model", "cegrnet", "--out", "x", "--class-weight", "-1"], "--class-weight must be >= 0"),
+    ("train_detector", ["--out", "x", "--seed", "-1"], "--seed must be >= 0"),
+    ("train_detector", ["--out", "x", "--lr", "0"], "--lr must be > 0"),
+    ("train_detector", ["--out", "x", "--ema-decay", "1"], "--ema-decay must be in [0, 1)"),
+    ("evaluate", ["--weights", "x.pt", "--split", "all", "--split-seed", "-1"], "--split-seed must be >= 0"),
+    ("evaluate_detector", ["--split", "all", "--split-seed", "-1"], "--split-seed must be >= 0"),
 ])
-def test_a_negative_seed_is_a_usage_error(tmp_path, capsys, module, args):
+def test_a_negative_seed_or_a_meaningless_number_is_a_usage_error(tmp_path, capsys, module, args, message):
     import importlib
 
     with pytest.raises(SystemExit) as exit_info:
         importlib.import_module(f"perception.{module}").main(["--data", str(tmp_path), *args])
-    assert exit_info.value.code == 2 and "seed must be >= 0" in capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
 
 
 def test_the_training_benchmark_times_loading_and_a_step_and_estimates_a_run(tiny_dataset, tmp_path, capsys):
