@@ -124,6 +124,8 @@ class GraspNetwork:
             raise ValueError(f"rgb must be uint8 (H, W, 3), got {rgb.dtype} {rgb.shape}")
         if depth_m.shape != rgb.shape[:2]:
             raise ValueError(f"depth {depth_m.shape} is not aligned with rgb {rgb.shape[:2]}")
+        if center_uv is not None and not np.all(np.isfinite(center_uv)):
+            raise ValueError(f"center_uv must be finite pixel coordinates (u, v), got {center_uv}")
         h, w = depth_m.shape
         center = center_uv if center_uv is not None else ((w - 1) / 2.0, (h - 1) / 2.0)
         crop = crop_px if crop_px is not None else min(h, w)
