@@ -13,7 +13,6 @@ Ctrl+C. `--save-states DIR` records the episode for `python -m cell.replay DIR`.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 

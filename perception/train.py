@@ -27,7 +27,6 @@ across runs, so a GPU run is reproducible only up to their rounding.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import re
