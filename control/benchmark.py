@@ -129,8 +129,6 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--targets and --segments must be at least 1")
     if args.seed < 0:
         parser.error("--seed must be >= 0")
-    if args.json is not None and not args.json.parent.is_dir():
-        parser.error(f"--json {args.json}: the folder {args.json.parent} does not exist")
 
     r = run_benchmark(seed=args.seed, n_targets=args.targets, n_segments=args.segments)
     ik_ok = "ok" if r.ik_median_ms <= 1.0 else "ABOVE the 1 ms target"

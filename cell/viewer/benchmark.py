@@ -41,6 +41,7 @@ def run_benchmark(*, n_objects: int = 20, frames: int = 300, seed: int = 0, brow
 
     cfg = CellConfig(seed=seed)
     cfg.spawner.pool_per_category = max(cfg.spawner.pool_per_category, -(-n_objects // 13) + 1)
+    cfg.validate()
     episode = build_episode(cfg, EpisodeConfig(planner="oracle", objects=None, duration_s=1e9))
     c = episode.cell
     placed = c.spawner.populate(c.model, c.data, n_objects, (c.layout.start_x_m + 0.05, c.layout.end_x_m - 0.05))
@@ -105,8 +106,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.objects < 0 or args.frames < 10:
         parser.error("need --objects >= 0 and --frames >= 10")
-    if args.seed < 0:
-        parser.error("--seed must be >= 0")
     with user_errors():
         r = run_benchmark(n_objects=args.objects, frames=args.frames, seed=args.seed, browser=args.browser)
     print(f"viewer, {r['objects']} objects on a moving belt, arm moving, browser "
