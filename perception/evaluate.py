@@ -5,7 +5,9 @@
 
 --split image / object read the image-wise / object-wise test parts of the split that training used
 (`perception.splits.evaluation_split`, same --split-seed): images never used in training. --split all
-scores every scene under --data (for a dataset made only for testing). Grasp accuracy is the rectangle
+scores every scene under --data (for a dataset made only for testing). --split train scores the training part
+itself: near the test figures, the network underfits (more optimisation may help, more data alone not); far above
+them, it overfits. Grasp accuracy is the rectangle
 metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
 ground-truth grasp (`perception.grasp_evaluation`), which also sorts the wrong top-1 grasps by where they went
 wrong ("misses": far from every label, near one but for its angle or opening, ...). ms_median is one
@@ -45,7 +47,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--weights", nargs="+", required=True, type=Path, help="one or more weights files")
     p.add_argument("--data", required=True, type=Path, help="dataset root")
-    p.add_argument("--split", choices=("image", "object", "all", "val"), default="image",
+    p.add_argument("--split", choices=("image", "object", "all", "val", "train"), default="image",
                    help="which images to score (default: image)")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
     p.add_argument("--json", type=writable_file, default=None, help="write the results here")

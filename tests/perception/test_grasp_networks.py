@@ -497,6 +497,13 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     assert "grasp acc" in printed and "wrong top-1 grasps" in printed
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
     assert "no such weights file" in capsys.readouterr().err
+    # --split train scores training images (to tell underfitting from overfitting), none of the test images.
+    scored = {}
+    for split in ("train", "image"):
+        assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", split, "--json",
+                              str(out), "--timing-images", "1", "--max-images", "4", "--quiet"]) == 0
+        scored[split] = set(json.loads(out.read_text())["results"][0]["per_image"])
+    assert scored["train"] and scored["image"] and not scored["train"] & scored["image"]
 
 
 def test_cosine_decay_lowers_the_learning_rate_to_a_hundredth(tiny_dataset, tmp_path):
