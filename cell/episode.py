@@ -17,12 +17,11 @@ import numpy as np
 from tqdm import tqdm
 
 from cell.bins import RESIDUE_BIN
-from cell.config import CellConfig
 from cell.exceptions import ConfigError
 from cell.grasp import WorldGrasp, gripper_opening_m
 from cell.metrics import EpisodeSummary
-from cell.planners import DEFAULT_PLANNER, Planner, PlanOutput, make_planner
-from cell.world import OBSERVE_Q_RAD, Cell, build_cell
+from cell.planners import DEFAULT_PLANNER, Planner, PlanOutput
+from cell.world import OBSERVE_Q_RAD, Cell
 from cell.waste import CATEGORIES, OTHER_CATEGORY
 from control import PickExecutor, PickPlanningError, PickRequest, TopDownIK, pad_contacts
 

@@ -1,6 +1,5 @@
 """The belt carries objects at its set speed, and a change at run time takes effect."""
 
-import numpy as np
 import pytest
 
 from cell.config import CellConfig, ConfigError
