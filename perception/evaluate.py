@@ -10,7 +10,10 @@ itself: near the test figures, the network underfits (more optimisation may help
 them, it overfits. Grasp accuracy is the rectangle
 metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
 ground-truth grasp (`perception.grasp_evaluation`), which also sorts the wrong top-1 grasps by where they went
-wrong ("misses": far from every label, near one but for its angle or opening, ...). ms_median is one
+wrong ("misses": far from every label, near one but for its angle or opening, ...). Each grasp accuracy comes with
+its 95 % Wilson interval; with several weights, each after the first is compared with the first on the same images
+(`perception.paired_comparison`: the images right with one of the two only, and a sign test on them; "paired" in
+the JSON). ms_median is one
 batch-1 forward pass at 224x224 (with --views N, the N passes of one image's views together).
 
 --views N averages the maps over N turned and mirrored copies of each image (`perception.test_time_views`):
@@ -39,6 +42,7 @@ from perception.grasp_evaluation import NEAR_LABEL_PX, evaluate_network, time_in
 from perception.grasp_network import GraspNetwork
 from perception.models import count_parameters
 from perception.output_paths import writable_file
+from perception.paired_comparison import accuracy_interval, paired_sign_test
 from perception.weights_io import read_weights_file
 
 
@@ -93,7 +97,10 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
     entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
              "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"],
              "images_without_truth": scores["images_without_truth"],
-             "grasp_accuracy": scores["grasp_accuracy"], "class_accuracy": scores["class_accuracy"],
+             "grasp_accuracy": scores["grasp_accuracy"],
+             "grasp_accuracy_interval": (accuracy_interval(sum(scores["per_image"].values()), scores["images"])
+                                         if scores["images"] else None),
+             "class_accuracy": scores["class_accuracy"],
              "misses": scores["misses"], "wrong_on_unlabelled_objects": scores["wrong_on_unlabelled_objects"],
              "right_off_unlabelled_objects": scores["right_off_unlabelled_objects"], "by_clutter": scores["by_clutter"],
              **timing}
@@ -104,10 +111,13 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
 
 
 def table(entries: list[dict]) -> str:
-    rows = [("weights", "model", "split", "views", "ranking", "images", "grasp acc", "class acc", "ms median", "precision")]
+    rows = [("weights", "model", "split", "views", "ranking", "images", "grasp acc", "95 % interval", "class acc",
+             "ms median", "precision")]
     for e in entries:
+        interval = e.get("grasp_accuracy_interval")
         rows.append((Path(e["weights"]).name, e["model"], e["split"], str(e.get("views", 1)), e["ranking"], str(e["images"]),
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
+                     f"[{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]" if interval else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
                      f"{e['ms_median']:.1f}", e["precision"] + (" (FFT)" if e.get("convolution") == "fft" else "")))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
@@ -128,7 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     except PerceptionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    paired = [{"first": e["weights"], "second": entries[0]["weights"], **paired_sign_test(e["per_image"], entries[0]["per_image"])}
+              for e in entries[1:] if e["images"] and entries[0]["images"]]
     print(table(entries))
+    for c in paired:
+        print(f"{c['first']} against {c['second']}: right on {c['only_first']} of {c['images']} images only with the "
+              f"first, on {c['only_second']} only with the second (two-sided sign test on those, p = {c['p_value']:.3f})")
     for e in entries:
         m = e["misses"]
         print(f"{Path(e['weights']).name} wrong top-1 grasps: {sum(m.values())} of {e['images']}: "
@@ -146,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['rgb_from_depth']} RGB channels take depth, {r['depth_from_rgb']} depth channels take RGB")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"split": args.split, "data": str(args.data), "results": entries}, indent=1))
+        args.json.write_text(json.dumps({"split": args.split, "data": str(args.data), "results": entries, "paired": paired},
+                                        indent=1))
     return 0
 
 

@@ -477,8 +477,11 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     weights = tmp_path / "w.pt"
     narrow = ModelConfig("grconvnet", channels=NARROW_CHANNELS)
     save_weights(weights, build_model(narrow), narrow)
+    torch.manual_seed(1)
+    other = tmp_path / "other.pt"
+    save_weights(other, build_model(narrow), narrow)
     out = tmp_path / "eval.json"
-    assert evaluate.main(["--weights", str(weights), str(weights), "--data", str(tiny_dataset), "--split", "all",
+    assert evaluate.main(["--weights", str(weights), str(other), "--data", str(tiny_dataset), "--split", "all",
                           "--json", str(out), "--timing-images", "2", "--quiet"]) == 0
     results = json.loads(out.read_text())["results"]
     assert len(results) == 2
@@ -493,8 +496,16 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
     assert set(by_clutter) <= {"isolated", "touching", "overlapping"}
     assert sum(c["images"] for c in by_clutter.values()) == results[0]["images"]
     assert round(sum(c["images"] * c["grasp_accuracy"] for c in by_clutter.values())) == results[0]["images"] - wrong
+    low, high = results[0]["grasp_accuracy_interval"]
+    assert 0.0 <= low <= results[0]["grasp_accuracy"] <= high <= 1.0
+    paired = json.loads(out.read_text())["paired"]                 # the second file against the first
+    assert len(paired) == 1 and paired[0]["first"] == str(other) and paired[0]["images"] == results[0]["images"]
+    a, b = results[1]["per_image"], results[0]["per_image"]
+    assert paired[0]["only_first"] == sum(a[k] and not b[k] for k in a)
+    assert paired[0]["only_second"] == sum(b[k] and not a[k] for k in a)
+    assert 0.0 < paired[0]["p_value"] <= 1.0
     printed = capsys.readouterr().out
-    assert "grasp acc" in printed and "wrong top-1 grasps" in printed
+    assert "grasp acc" in printed and "wrong top-1 grasps" in printed and "sign test" in printed
     assert evaluate.main(["--weights", str(tmp_path / "missing.pt"), "--data", str(tiny_dataset)]) == 2
     assert "no such weights file" in capsys.readouterr().err
     # --split train scores training images (to tell underfitting from overfitting), none of the test images.
