@@ -3,18 +3,18 @@
     python -m perception.evaluate --weights perception/weights/cegrnet.pt perception/weights/grconvnet.pt \
         --data data/cell2000 --split image --json out/eval_image.json
 
---split image / object read the image-wise / object-wise test parts of the split that training used
-(`perception.splits.evaluation_split`, same --split-seed): images never used in training. --split all
-scores every scene under --data (for a dataset made only for testing). --split train scores the training part
-itself: near the test figures, the network underfits (more optimisation may help, more data alone not); far above
-them, it overfits. Grasp accuracy is the rectangle
-metric on the top-1 grasp; class accuracy compares the top grasp's class with the class of the nearest
-ground-truth grasp (`perception.grasp_evaluation`), which also sorts the wrong top-1 grasps by where they went
-wrong ("misses": far from every label, near one but for its angle or opening, ...). Each grasp accuracy comes with
-its 95 % Wilson interval; with several weights, each after the first is compared with the first on the same images
-(`perception.paired_comparison`: the images right with one of the two only, and a sign test on them; "paired" in
-the JSON). ms_median is one
-batch-1 forward pass at 224x224 (with --views N, the N passes of one image's views together).
+--data D1 D2 ... scores the chosen split of each dataset as one pool (the JSON's "data" lists them). --split
+image / object read the image-wise / object-wise test parts of the split that training used
+(`perception.splits.evaluation_split`, same --split-seed): images never used in training. --split all scores
+every scene under --data (for a dataset made only for testing). --split train scores the training part itself:
+near the test figures, the network underfits (more optimisation may help, more data alone not); far above them,
+it overfits. Grasp accuracy is the rectangle metric on the top-1 grasp; class accuracy compares the top grasp's
+class with the class of the nearest ground-truth grasp (`perception.grasp_evaluation`), which also sorts the
+wrong top-1 grasps by where they went wrong ("misses": far from every label, near one but for its angle or
+opening, ...). Each grasp accuracy comes with its 95 % Wilson interval; with several weights, each after the
+first is compared with the first on the same images (`perception.paired_comparison`: the images right with one
+of the two only, and a sign test on them; "paired" in the JSON). ms_median is one batch-1 forward pass at
+224x224 (with --views N, the N passes of one image's views together).
 
 --views N averages the maps over N turned and mirrored copies of each image (`perception.test_time_views`):
 test-time augmentation, N forward passes per image. The default, 1, is the paper's single pass.
@@ -27,6 +27,7 @@ angle head commits to one angle there.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -50,7 +51,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m perception.evaluate", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
     p.add_argument("--weights", nargs="+", required=True, type=Path, help="one or more weights files")
-    p.add_argument("--data", required=True, type=Path, help="dataset root")
+    p.add_argument("--data", required=True, nargs="+", type=Path,
+                   help="dataset root; several roots are scored as one pool (--split of each)")
     p.add_argument("--split", choices=("image", "object", "all", "val", "train"), default="image",
                    help="which images to score (default: image)")
     p.add_argument("--split-seed", type=int, default=0, help="seed of the split used in training (default: 0)")
@@ -68,6 +70,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
+    if len(set(args.data)) < len(args.data):
+        p.error("--data names a dataset twice")
     if args.max_images is not None and args.max_images < 1:
         p.error("--max-images must be >= 1")
     if args.split_seed < 0:
@@ -79,15 +83,25 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def split_images(args: argparse.Namespace):
-    lazy, parts = dataset_parts(args.data, split_seed=args.split_seed)
-    indices = list(range(len(lazy))) if args.split == "all" else parts[SPLIT_PARTS[args.split]]
-    if not indices:
-        raise PerceptionError(f"{args.data}: the {args.split!r} split is empty (no held-out "
-                              f"{'objects' if args.split == 'object' else 'images'}); try --split all")
-    if args.max_images:
-        indices = indices[: args.max_images]
-    return read_part(lazy, indices, what=f"{args.split} split", progress=not args.quiet)
+def split_images(args: argparse.Namespace) -> list:
+    """The samples of --split of every --data root, in order, at most --max-images in all. With several roots, each
+    image id is prefixed by its root ("data/cell_fresh40/scene_00012"), so that ids stay unique in the pool."""
+    samples = []
+    for root in args.data:
+        lazy, parts = dataset_parts(root, split_seed=args.split_seed)
+        indices = list(range(len(lazy))) if args.split == "all" else parts[SPLIT_PARTS[args.split]]
+        if not indices:
+            raise PerceptionError(f"{root}: the {args.split!r} split is empty (no held-out "
+                                  f"{'objects' if args.split == 'object' else 'images'}); try --split all")
+        if args.max_images:
+            indices = indices[: args.max_images - len(samples)]
+        part = read_part(lazy, indices, what=f"{args.split} split of {root}", progress=not args.quiet)
+        if len(args.data) > 1:
+            part = [dataclasses.replace(sample, image_id=f"{root}/{sample.image_id}") for sample in part]
+        samples += part
+        if args.max_images and len(samples) >= args.max_images:
+            break
+    return samples
 
 
 def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace) -> dict:
@@ -161,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['rgb_from_depth']} RGB channels take depth, {r['depth_from_rgb']} depth channels take RGB")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"split": args.split, "data": str(args.data), "results": entries, "paired": paired},
+        args.json.write_text(json.dumps({"split": args.split, "data": [str(d) for d in args.data], "results": entries, "paired": paired},
                                         indent=1))
     return 0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -515,6 +516,16 @@ def test_evaluate_writes_the_json_the_issue_names(tiny_dataset, tmp_path, capsys
                               str(out), "--timing-images", "1", "--max-images", "4", "--quiet"]) == 0
         scored[split] = set(json.loads(out.read_text())["results"][0]["per_image"])
     assert scored["train"] and scored["image"] and not scored["train"] & scored["image"]
+    # Several datasets are scored as one pool, each image id prefixed by its dataset; none may be named twice.
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    assert evaluate.main(["--weights", str(weights), "--data", str(tiny_dataset), str(copy), "--split", "all", "--json",
+                          str(out), "--timing-images", "1", "--quiet"]) == 0
+    pooled = json.loads(out.read_text())
+    assert pooled["data"] == [str(tiny_dataset), str(copy)] and pooled["results"][0]["images"] == 2 * results[0]["images"]
+    assert {k.rsplit("/", 1)[0] for k in pooled["results"][0]["per_image"]} == {str(tiny_dataset), str(copy)}
+    with pytest.raises(SystemExit):
+        evaluate.main(["--weights", str(weights), "--data", str(copy), str(copy)])
 
 
 def test_cosine_decay_lowers_the_learning_rate_to_a_hundredth(tiny_dataset, tmp_path):
