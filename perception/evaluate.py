@@ -152,8 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     except PerceptionError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    paired = [{"first": e["weights"], "second": entries[0]["weights"], **paired_sign_test(e["per_image"], entries[0]["per_image"])}
-              for e in entries[1:] if e["images"] and entries[0]["images"]]
+    first = entries[0]
+    paired = [{"first": e["weights"], "second": first["weights"], **paired_sign_test(e["per_image"], first["per_image"])}
+              for e in entries[1:] if e["images"] and first["images"]]
     print(table(entries))
     for c in paired:
         print(f"{c['first']} against {c['second']}: right on {c['only_first']} of {c['images']} images only with the "
@@ -175,8 +176,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['rgb_from_depth']} RGB channels take depth, {r['depth_from_rgb']} depth channels take RGB")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"split": args.split, "data": [str(d) for d in args.data], "results": entries, "paired": paired},
-                                        indent=1))
+        report = {"split": args.split, "data": [str(d) for d in args.data], "results": entries, "paired": paired}
+        args.json.write_text(json.dumps(report, indent=1))
     return 0
 
 
