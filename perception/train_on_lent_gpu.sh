@@ -12,8 +12,8 @@
 # WORKERS (cores - 1), SPARSITY (2e-4, CEN's L1 weight; the shipped 2e-3 exchanges every channel, see
 # docs/grasp_networks_history.md), LABEL_OVERLAP (later; or narrowest, see perception.grasp_maps), ANGLE_TARGET (owner; or nearest,
 # see perception.losses), HARD_QUALITY_WEIGHT (0, off; the shipped weights' last stage used 1.0),
-# UNGRASPABLE_WEIGHT (0, off; the shipped weights' last stage used 8.0; cell datasets), TOP1_WEIGHT (0, off; 0.1 there; the
-# top-1 term of perception.losses, at its default temperature),
+# UNGRASPABLE_WEIGHT (0, off; the shipped weights' last stage used 8.0; cell datasets), TOP1_WEIGHT (0, off; the
+# shipped weights' last stage used 0.1; the top-1 term of perception.losses, at its default temperature),
 # ANGLE_BACKGROUND_WEIGHT and WIDTH_BACKGROUND_WEIGHT (1, Eq. 9; 0: those terms on labelled pixels only,
 # see perception.losses),
 # INIT (none; a weights file to start from, e.g. perception/weights/cegrnet.pt),
