@@ -43,9 +43,11 @@ CHANNELS = 8
 
 
 def _train(data, out, *extra):
+    # fp32 on every host: precision auto would train on the bf16 fast path where the CPU has bf16, and the test's own
+    # re-estimation below, in fp32, would then differ from the training's by bf16 rounding.
     return train.main(["--model", "grconvnet", "--data", str(data), "--out", str(out), "--steps", "4",
                        "--batch-size", "2", "--val-every", "2", "--seed", "0", "--workers", "0", "--channels", str(CHANNELS),
-                       "--quiet", *extra])
+                       "--precision", "fp32", "--quiet", *extra])
 
 
 def test_training_keeps_the_last_checkpoint_with_statistics_of_its_own_weights(tiny_dataset, tmp_path):
