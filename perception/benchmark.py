@@ -5,7 +5,8 @@
 
 For each weights file: median and p90 ms of one forward pass in fp32 eager, in fp32 with the last 9x9 layer
 computed by FFT (`perception.fft_convolution`, what precision "auto" runs on a CPU without bf16) and on the
-fast path (bf16 autocast + channels_last; also with the FFT layers where bf16 runs in hardware), and, on
+fast path (bf16 autocast + channels_last, the BatchNorms folded and the heads merged as the cell runs it;
+also unfused, and with the FFT layers where bf16 runs in hardware), and, on
 --images test images (the image-wise test part of --data), how far the top grasp decoded by each lies from
 the fp32 eager one (centre px, angle deg, same class). Without
 --data, random inputs are timed and the agreement check is skipped.
@@ -50,7 +51,8 @@ MAX_CENTRE_PX = 2.0
 MAX_ANGLE_DEG = 5.0
 
 #: JSON key of each setting's top-grasp agreement with fp32 eager.
-AGREEMENT_KEYS = {"fast": "agreement", "fp32_fft": "agreement_fft", "fast_fft": "agreement_fast_fft"}
+AGREEMENT_KEYS = {"fast": "agreement", "fast_unfused": "agreement_fast_unfused", "fp32_fft": "agreement_fft",
+                  "fast_fft": "agreement_fast_fft"}
 
 #: Side of the square matmul that measures the CPU's arithmetic rate.
 MATMUL_SIZE = 2048
@@ -172,19 +174,23 @@ def main(argv: list[str] | None = None) -> int:
     print(f"a {MATMUL_SIZE}x{MATMUL_SIZE} matmul here: fp32 {rate_text(matmul['fp32'])} GFLOP/s, bf16 "
           f"{rate_text(matmul['bf16'])} GFLOP/s" + ("" if native else f" (bf16 at {bf16_size}x{bf16_size})"))
     progress = not args.quiet
-    # (JSON key, precision, convolution): fp32 eager is the reference; the FFT form of the large-kernel layers
-    # (`perception.fft_convolution`) in fp32, and on the fast path where bf16 runs in hardware.
-    settings = [("fp32", "fp32", "direct"), ("fp32_fft", "fp32", "fft"), ("fast", "fast", "direct")]
+    # (JSON key, precision, convolution, fused): fp32 eager is the reference; the FFT form of the large-kernel
+    # layers (`perception.fft_convolution`) in fp32, and on the fast path where bf16 runs in hardware; the fast
+    # path as the cell runs it (BatchNorms folded, heads merged: `perception.models.inference_fusion`) and
+    # unfused, the network as trained.
+    settings = [("fp32", "fp32", "direct", False), ("fp32_fft", "fp32", "fft", False), ("fast", "fast", "direct", True),
+                ("fast_unfused", "fast", "direct", False)]
     if native:
-        settings.append(("fast_fft", "fast", "fft"))
+        settings.append(("fast_fft", "fast", "fft", True))
     results = []
     for path, model, config in models:
         gflop = sum(convolution_flops(model, tuple(inputs[0].shape)).values()) / 1e9
         entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul,
                  "matmul_size": {"fp32": MATMUL_SIZE, "bf16": bf16_size}, "bf16_in_hardware": native}
         nets = {}
-        for key, precision, convolution in settings:
-            nets[key] = GraspNetwork(copy.deepcopy(model), config, precision=precision, convolution=convolution)
+        for key, precision, convolution, fused in settings:
+            nets[key] = GraspNetwork(copy.deepcopy(model), config, precision=precision, convolution=convolution,
+                                     fused=fused)
             entry[key] = time_forward(nets[key], inputs, repeats[precision], desc=f"{path.name} {key}",
                                       progress=progress)
             entry[key]["gflops"] = gflop / entry[key]["ms_median"] * 1e3
@@ -192,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"({entry['fp32']['gflops']:.0f} GFLOP/s), fp32 with the last layer by FFT "
                 f"{entry['fp32_fft']['ms_median']:.1f} ms (p90 {entry['fp32_fft']['ms_p90']:.1f}), fast path "
                 f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f}; "
-                f"{entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate {gflop / matmul['bf16'] * 1e3:.1f} ms)")
+                f"{entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate {gflop / matmul['bf16'] * 1e3:.1f} ms), "
+                f"unfused {entry['fast_unfused']['ms_median']:.1f} ms")
         if "fast_fft" in entry:
             line += f", fast path with the last layer by FFT {entry['fast_fft']['ms_median']:.1f} ms"
         if args.data is not None:
@@ -202,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
                     entry[AGREEMENT_KEYS[key]] = agreement(
                         top_grasps(nets[key], inputs, desc=f"{path.name} top grasp, {key}", progress=progress),
                         reference)
-            for key, what in (("agreement", "fast"), ("agreement_fft", "fp32 with FFT"),
+            for key, what in (("agreement", "fast"), ("agreement_fast_unfused", "fast unfused"),
+                              ("agreement_fft", "fp32 with FFT"),
                               ("agreement_fast_fft", "fast with FFT")):
                 if key in entry:
                     a = entry[key]

@@ -41,7 +41,6 @@ from perception.grasp_dataset import GraspDataset
 from perception.grasp_decoding import DEFAULT_RANKING, RANKINGS
 from perception.grasp_evaluation import NEAR_LABEL_PX, evaluate_network, time_inference
 from perception.grasp_network import GraspNetwork
-from perception.models import count_parameters
 from perception.output_paths import writable_file
 from perception.paired_comparison import accuracy_interval, paired_sign_test
 from perception.weights_io import read_weights_file
@@ -108,7 +107,7 @@ def evaluate_weights(path: Path, dataset: GraspDataset, args: argparse.Namespace
     net = GraspNetwork.load(path, precision=args.precision, views=args.views, convolution=args.convolution)
     scores = evaluate_network(net, dataset, progress=not args.quiet, desc=f"evaluate {path.name}", ranking=args.ranking)
     timing = time_inference(net, dataset, images=args.timing_images)
-    entry = {"weights": str(path), "model": net.config.name, "parameters": count_parameters(net.model),
+    entry = {"weights": str(path), "model": net.config.name, "parameters": net.parameter_count,
              "split": args.split, "views": args.views, "ranking": args.ranking, "images": scores["images"],
              "images_without_truth": scores["images_without_truth"],
              "grasp_accuracy": scores["grasp_accuracy"],

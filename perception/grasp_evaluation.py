@@ -161,4 +161,5 @@ def time_inference(net: GraspNetwork, dataset: GraspDataset, *, images: int = 30
             decode_ms.append((t2 - t1) * 1e3)
     return {"ms_median": float(np.median(forward_ms)), "ms_p90": float(np.percentile(forward_ms, 90)),
             "decode_ms_median": float(np.median(decode_ms)), "threads": torch.get_num_threads(),
-            "precision": net.precision, "convolution": net.convolution, "timed_images": n}
+            "precision": net.precision, "convolution": net.convolution, "fused": net.fused,
+            "timed_images": n}

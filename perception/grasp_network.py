@@ -24,7 +24,8 @@ from perception.grasp_decoding import (DEFAULT_RANKING, MIN_DISTANCE_PX, QUALITY
                                        postprocess)
 from perception.grasp_rectangle import GraspRectangle
 from perception.image_crop import CropTransform
-from perception.models import ModelConfig
+from perception.models import ModelConfig, count_parameters
+from perception.models.inference_fusion import fuse_for_inference
 from perception.network_input import prepare_network_input
 from perception.test_time_views import average_views, stack_views, views_for
 from perception.weights_io import load_weights
@@ -85,23 +86,32 @@ class GraspNetwork:
     averages the maps over that many turned and mirrored copies of each input (`perception.test_time_views`;
     1, the default, is the single pass of the paper; n views cost n passes). `convolution` ("auto", "direct"
     or "fft", `fast_path.CONVOLUTIONS`) is how the large-kernel layers are computed; "auto" takes FFT in fp32 on the CPU.
-    The model is changed in place (channels_last, and its FFT layers).
+    `fused` runs an inference-only copy with the BatchNorms folded into the convolutions and the heads merged
+    (`perception.models.inference_fusion`; the same maps up to rounding); None, the default, fuses on the fast
+    path and keeps fp32 eager as it is, the reference. Unfused, the model is changed in place (channels_last,
+    and its FFT layers), so a training run can validate the network it trains.
     """
 
     def __init__(self, model: torch.nn.Module, config: ModelConfig, *, precision: str = "auto",
-                 device: torch.device | str = "cpu", views: int = 1, convolution: str = "auto"):
+                 device: torch.device | str = "cpu", views: int = 1, convolution: str = "auto",
+                 fused: bool | None = None):
         self.config = config
         self.views = views_for(views)
         self.device = fast_path.resolve_device(device)
         self.precision = fast_path.resolve_precision(precision, self.device)
         self.convolution = fast_path.resolve_convolution(convolution, self.precision, self.device)
-        self.model = fast_path.prepare_model(model.eval().to(self.device), self.convolution)
+        self.fused = self.precision == "fast" if fused is None else bool(fused)
+        model = model.eval().to(self.device)
+        self.parameter_count = count_parameters(model)  # of the network as trained (fusing changes the layers)
+        if self.fused:
+            model = fuse_for_inference(model)
+        self.model = fast_path.prepare_model(model, self.convolution)
 
     @classmethod
     def load(cls, path: str | Path, *, precision: str = "auto", expect: str | None = None,
-             views: int = 1, convolution: str = "auto") -> "GraspNetwork":
+             views: int = 1, convolution: str = "auto", fused: bool | None = None) -> "GraspNetwork":
         model, config, _ = load_weights(path, expect=expect)
-        return cls(model, config, precision=precision, views=views, convolution=convolution)
+        return cls(model, config, precision=precision, views=views, convolution=convolution, fused=fused)
 
     @torch.inference_mode()
     def forward(self, x: torch.Tensor) -> dict[str, np.ndarray]:

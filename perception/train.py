@@ -516,7 +516,9 @@ def train(args: argparse.Namespace) -> dict:
             reestimate_batchnorm(kept, (batch["input"] for batch in loader), precision=precision, device=device)
 
         def score(network: torch.nn.Module) -> dict:
-            net = GraspNetwork(network, config, precision=precision, device=device, convolution=args.convolution)
+            # Unfused: the network trained (and the arithmetic that chose every shipped file's checkpoint).
+            net = GraspNetwork(network, config, precision=precision, device=device, convolution=args.convolution,
+                               fused=False)
             return evaluate_network(net, val_ds, progress=progress, desc="validate", ranking="quality")
         result = score(kept)
         record = {"step": state["step"], "images": result["images"], "grasp_accuracy": result["grasp_accuracy"],

@@ -27,6 +27,21 @@ class ResidualBlock(nn.Module):
         return torch.relu(x + self.body(x))
 
 
+class GraspHeads(nn.ModuleDict):
+    """The five 2x2 output heads by name (MAP_NAMES); called on features (B, c, S + 1, S + 1), they give the
+    dict of maps. Computed in fp32 even under bf16 autocast: cos 2theta and sin 2theta are small where the
+    network is unsure, and bf16's 8-bit mantissa would turn the angle read from them."""
+
+    def __init__(self, channels: int, num_classes: int):
+        super().__init__({name: nn.Conv2d(channels, num_classes if name == "class_logits" else 1, 2)
+                          for name in MAP_NAMES})
+
+    def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        with torch.autocast(x.device.type, enabled=False):
+            x = x.float()
+            return {name: head(x) for name, head in self.items()}
+
+
 class GraspDecoder(nn.Module):
     """Residual blocks at 1/4 resolution, three transposed convolutions back to full size, five 2x2 heads.
 
@@ -45,17 +60,10 @@ class GraspDecoder(nn.Module):
         self.dropout = nn.Dropout(dropout) if dropout > 0 else nn.Identity()
         # 2x2 heads keep the size after one pixel of zero padding on the right and bottom.
         self.pad = nn.ZeroPad2d((0, 1, 0, 1))
-        self.heads = nn.ModuleDict({
-            "quality": nn.Conv2d(c1, 1, 2), "cos2": nn.Conv2d(c1, 1, 2), "sin2": nn.Conv2d(c1, 1, 2),
-            "width": nn.Conv2d(c1, 1, 2), "class_logits": nn.Conv2d(c1, num_classes, 2)})
+        self.heads = GraspHeads(c1, num_classes)
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
-        x = self.pad(self.dropout(self.up(self.residual(x))))
-        # The heads run in fp32 even under bf16 autocast: cos 2theta and sin 2theta are small where the
-        # network is unsure, and bf16's 8-bit mantissa would turn the angle read from them.
-        with torch.autocast(x.device.type, enabled=False):
-            x = x.float()
-            return {name: head(x) for name, head in self.heads.items()}
+        return self.heads(self.pad(self.dropout(self.up(self.residual(x)))))
 
 
 def init_weights(module: nn.Module) -> None:
