@@ -132,7 +132,8 @@ def table(entries: list[dict]) -> str:
                      f"{100 * e['grasp_accuracy']:.1f} %" if e["grasp_accuracy"] is not None else "-",
                      f"[{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]" if interval else "-",
                      f"{100 * e['class_accuracy']:.1f} %" if e["class_accuracy"] is not None else "-",
-                     f"{e['ms_median']:.1f}", e["precision"] + (" (FFT)" if e.get("convolution") == "fft" else "")))
+                     f"{e['ms_median']:.1f}", e["precision"] + (" (FFT)" if e.get("convolution") == "fft" else "")
+                     + (", fused" if e.get("fused") else "")))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))

@@ -121,3 +121,4 @@ def test_evaluate_on_the_fused_fast_path_reports_the_trained_network(tiny_datase
         assert entry["fused"] is (precision == "fast")
         assert entry["parameters"] == count_parameters(model)
         assert entry["exchange"] == model.exchange_report()
+        assert (", fused" in evaluate.table([entry])) is (precision == "fast")
