@@ -106,8 +106,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--precision", choices=fast_path.PRECISIONS, default="auto",
                    help="fast = bf16 autocast + channels_last; auto uses it when the CPU supports bf16")
     p.add_argument("--convolution", choices=("direct", "fft"), default="direct",
-                   help="the last 9x9 layer by direct convolution (default, the arithmetic of the shipped weights' runs) "
-                        "or by FFT (perception.fft_convolution: the same fp32 result up to rounding, fewer FLOPs)")
+                   help="the last 9x9 layer by direct convolution (default; in bf16 on the fast path, where it trains "
+                        "fastest) or by FFT (perception.fft_convolution, always fp32: the same fp32 result up to "
+                        "rounding, fewer FLOPs; the shipped CE-GR-NET stages' commands since the sixteenth use it)")
     p.add_argument("--sparsity", type=float, default=LossWeights().sparsity,
                    help="L1 weight on the own-half BatchNorm gammas (CE-GR-NET only; default: %(default)s)")
     p.add_argument("--class-weight", type=float, default=LossWeights().class_,
