@@ -34,8 +34,8 @@ def fold_batchnorm(conv: Convolution, bn: nn.BatchNorm2d) -> Convolution:
     shape = (1, -1, 1, 1) if isinstance(conv, nn.ConvTranspose2d) else (-1, 1, 1, 1)
     folded = copy.deepcopy(conv)
     bias = conv.bias.detach() if conv.bias is not None else torch.zeros_like(scale)
-    folded.weight = nn.Parameter(conv.weight.detach() * scale.view(shape), requires_grad=False)
-    folded.bias = nn.Parameter(bias * scale + shift, requires_grad=False)
+    folded.weight = nn.Parameter(conv.weight.detach() * scale.view(shape))
+    folded.bias = nn.Parameter(bias * scale + shift)
     return folded
 
 
@@ -90,8 +90,8 @@ class MergedHeads(nn.Module):
         self.names = tuple(heads.keys())
         self.sizes = tuple(c.out_channels for c in convs)
         self.conv = nn.Conv2d(convs[0].in_channels, sum(self.sizes), convs[0].kernel_size)
-        self.conv.weight = nn.Parameter(torch.cat([c.weight.detach() for c in convs]), requires_grad=False)
-        self.conv.bias = nn.Parameter(torch.cat([c.bias.detach() for c in convs]), requires_grad=False)
+        self.conv.weight = nn.Parameter(torch.cat([c.weight.detach() for c in convs]))
+        self.conv.bias = nn.Parameter(torch.cat([c.bias.detach() for c in convs]))
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         with torch.autocast(x.device.type, enabled=False):
