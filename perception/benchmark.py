@@ -7,9 +7,13 @@ For each weights file: median and p90 ms of one forward pass in fp32 eager, in f
 computed by FFT (`perception.fft_convolution`, what precision "auto" runs on a CPU without bf16) and on the
 fast path (bf16 autocast + channels_last, the BatchNorms folded and the heads merged as the cell runs it;
 also unfused, and with the FFT layers where bf16 runs in hardware), and, on
---images test images (the image-wise test part of --data), how far the top grasp decoded by each lies from
-the fp32 eager one (centre px, angle deg, same class). Without
---data, random inputs are timed and the agreement check is skipped.
+--images test images (the test part of --data that --split names, image-wise by default), how far the top
+grasp decoded by each lies from the fp32 eager one (centre px, angle deg, same class). Each image outside 2 px
+and 5 deg is a miss of one of two kinds: "peak order", where the two precisions rank different peaks first
+(given with fp32's gap between its two best ranking scores: a near-tie turns on rounding), or "angle", the
+same peak with another angle (given with fp32's angle confidence there: where the angle head is unsure, a
+small change of cos 2theta and sin 2theta turns the angle). Without --data, random inputs are timed and the
+agreement check is skipped.
 
 To tell the CPU's limit from the network's: the GFLOP of one pass (`perception.model_flops`), the rate
 each precision reaches, and the rate of a large matmul in fp32 and bf16 on this CPU (a reference for
@@ -29,6 +33,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +42,11 @@ from tqdm import tqdm
 
 from perception import fast_path
 from perception.exceptions import PerceptionError
-from perception.experiment_data import dataset_parts, read_part
+from perception.experiment_data import SPLIT_PARTS, dataset_parts, read_part
 from perception.grasp_dataset import GraspDataset
-from perception.grasp_decoding import decode_grasps, postprocess
+from perception.grasp_decoding import DEFAULT_RANKING, decode_grasps, postprocess, ranking_scores
 from perception.grasp_network import GraspNetwork
+from perception.grasp_rectangle import GraspRectangle
 from perception.model_flops import convolution_flops
 from perception.output_paths import writable_file
 from perception.rectangle_metric import angle_difference_rad
@@ -99,32 +105,65 @@ def time_forward(net: GraspNetwork, inputs: list[torch.Tensor], repeats: int, de
     return {"ms_median": float(np.median(times)), "ms_p90": float(np.percentile(times, 90)), "runs": repeats}
 
 
+@dataclass(frozen=True)
+class TopGrasp:
+    """The top decoded grasp of an image (the default decoding), with what tells how firmly it is on top:
+    score_gap, its ranking score less the second peak's (None when there is one peak), and the angle
+    confidence at its centre (`perception.grasp_decoding.PredictedMaps.angle_confidence`)."""
+
+    rectangle: GraspRectangle
+    score_gap: float | None
+    angle_confidence: float
+
+
+def top_grasp(raw: dict[str, np.ndarray]) -> TopGrasp | None:
+    """The `TopGrasp` of one image's raw maps (batch of one), None where no grasp is found."""
+    maps = postprocess(raw, index=0)
+    grasps = decode_grasps(maps, max_grasps=2)  # the same candidates, and so the same first, as max_grasps=1
+    if not grasps:
+        return None
+    peaks = np.array([[int(g.v_px), int(g.u_px)] for g in grasps])
+    scores = ranking_scores(maps, peaks, DEFAULT_RANKING)
+    gap = float(scores[0] - scores[1]) if len(scores) > 1 else None
+    return TopGrasp(grasps[0], gap, float(maps.angle_confidence[peaks[0, 0], peaks[0, 1]]))
+
+
 def top_grasps(net: GraspNetwork, inputs: list[torch.Tensor], desc: str = "decode", progress: bool = False):
-    """The top decoded grasp of each input (None where none is found)."""
-    out = []
-    for x in tqdm(inputs, desc=desc, unit="image", disable=not progress, leave=False):
-        raw = net.forward(x)
-        g = decode_grasps(postprocess(raw, index=0), max_grasps=1)
-        out.append(g[0] if g else None)
-    return out
+    """The `TopGrasp` of each input (None where none is found)."""
+    return [top_grasp(net.forward(x)) for x in tqdm(inputs, desc=desc, unit="image", disable=not progress, leave=False)]
 
 
-def agreement(a, b) -> dict:
-    """Centre distance (px), angle difference (deg) and class agreement of paired top grasps."""
-    d_px, d_deg, same_class, both = [], [], [], 0
-    missing = 0
-    for ga, gb in zip(a, b):
-        if ga is None or gb is None:
-            missing += int((ga is None) != (gb is None))
+def agreement(a: list[TopGrasp | None], reference: list[TopGrasp | None]) -> dict:
+    """Centre distance (px), angle difference (deg) and class agreement of paired top grasps, and each miss
+    (outside MAX_CENTRE_PX or MAX_ANGLE_DEG) with its kind and the reference's score gap and angle confidence."""
+    d_px, d_deg, same_class, misses, missing = [], [], [], [], 0
+    for i, (ta, tr) in enumerate(zip(a, reference)):
+        if ta is None or tr is None:
+            missing += int((ta is None) != (tr is None))
             continue
-        both += 1
-        d_px.append(float(np.hypot(ga.u_px - gb.u_px, ga.v_px - gb.v_px)))
-        d_deg.append(math.degrees(angle_difference_rad(ga.theta_rad, gb.theta_rad)))
-        same_class.append(ga.category == gb.category)
-    within = [p <= MAX_CENTRE_PX and d <= MAX_ANGLE_DEG for p, d in zip(d_px, d_deg)]
-    return {"images": len(a), "compared": both, "one_side_missing": missing,
-            "within_2px_5deg": int(sum(within)), "max_centre_px": max(d_px, default=0.0),
-            "max_angle_deg": max(d_deg, default=0.0), "same_class": int(sum(same_class))}
+        ga, gr = ta.rectangle, tr.rectangle
+        px = float(np.hypot(ga.u_px - gr.u_px, ga.v_px - gr.v_px))
+        deg = math.degrees(angle_difference_rad(ga.theta_rad, gr.theta_rad))
+        d_px.append(px)
+        d_deg.append(deg)
+        same_class.append(ga.category == gr.category)
+        if px > MAX_CENTRE_PX or deg > MAX_ANGLE_DEG:
+            misses.append({"image": i, "kind": "peak order" if px > MAX_CENTRE_PX else "angle", "centre_px": px,
+                           "angle_deg": deg, "reference_score_gap": tr.score_gap,
+                           "reference_angle_confidence": tr.angle_confidence})
+    return {"images": len(a), "compared": len(d_px), "one_side_missing": missing,
+            "within_2px_5deg": len(d_px) - len(misses), "max_centre_px": max(d_px, default=0.0),
+            "max_angle_deg": max(d_deg, default=0.0), "same_class": int(sum(same_class)), "misses": misses}
+
+
+def misses_text(misses: list[dict]) -> str:
+    """The misses of `agreement` in a few words each: the kind, with fp32's score gap or angle confidence."""
+    def one(m: dict) -> str:
+        if m["kind"] == "angle":
+            return f"angle {m['angle_deg']:.1f} deg where fp32's angle confidence is {m['reference_angle_confidence']:.2f}"
+        gap = m["reference_score_gap"]
+        return f"peak order, fp32's two best {gap:.4f} apart" if gap is not None else "peak order"
+    return "; ".join(one(m) for m in misses)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -133,6 +172,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--weights", nargs="+", type=Path, default=[Path("perception/weights/cegrnet.pt"),
                                                                  Path("perception/weights/grconvnet.pt")])
     p.add_argument("--data", type=Path, default=None, help="dataset root for real test images (optional)")
+    p.add_argument("--split", choices=("image", "object", "all"), default="image",
+                   help="which images of --data the agreement check takes: the image-wise or object-wise test "
+                        "part (as perception.evaluate) or every scene (default: image)")
     p.add_argument("--images", type=int, default=50, help="test images for the agreement check (default: 50)")
     p.add_argument("--repeats", type=int, default=None,
                    help=f"timed forward passes per setting (default: {REPEATS}; an emulated fast path: "
@@ -154,7 +196,10 @@ def main(argv: list[str] | None = None) -> int:
         models = [(path, *load_weights(path)[:2]) for path in args.weights]
         if args.data is not None:
             lazy, parts = dataset_parts(args.data)
-            samples = read_part(lazy, parts["test_image"][: args.images], what="test images", progress=False)
+            indices = list(range(len(lazy))) if args.split == "all" else parts[SPLIT_PARTS[args.split]]
+            if not indices:
+                raise PerceptionError(f"{args.data}: the {args.split!r} split is empty; try --split all")
+            samples = read_part(lazy, indices[: args.images], what="test images", progress=False)
             dataset = GraspDataset(samples, train=False)
             inputs = [dataset[i]["input"][None] for i in range(len(dataset))]
         else:
@@ -214,9 +259,11 @@ def main(argv: list[str] | None = None) -> int:
                               ("agreement_fast_fft", "fast with FFT")):
                 if key in entry:
                     a = entry[key]
-                    line += (f"; top grasp {what} vs fp32 on {a['images']} test images: {a['within_2px_5deg']} within "
-                             f"2 px and 5 deg, max {a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg, same "
-                             f"class {a['same_class']}/{a['compared']}")
+                    line += (f"; top grasp {what} vs fp32 on {a['images']} test images ({args.split} split): "
+                             f"{a['within_2px_5deg']} within 2 px and 5 deg, max {a['max_centre_px']:.1f} px / "
+                             f"{a['max_angle_deg']:.1f} deg, same class {a['same_class']}/{a['compared']}")
+                    if a["misses"]:
+                        line += f" (misses: {misses_text(a['misses'])})"
         print(line)
         results.append(entry)
     if args.json is not None:

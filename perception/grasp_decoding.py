@@ -124,15 +124,23 @@ def grasp_at(maps: PredictedMaps, v: int, u: int, *, jaw_fraction: float = JAW_F
                           category=category)
 
 
-def rank_peaks(maps: PredictedMaps, peaks: np.ndarray, ranking: str) -> np.ndarray:
-    """`peaks` ((N, 2) (v, u), best quality first) in the order of `ranking` (one of `RANKINGS`)."""
+def ranking_scores(maps: PredictedMaps, peaks: np.ndarray, ranking: str) -> np.ndarray:
+    """(N,) the score by which `ranking` (one of `RANKINGS`) orders `peaks` ((N, 2) (v, u)), higher first:
+    the quality, or the quality times the angle confidence to the power `ANGLE_CONFIDENCE_EXPONENT`."""
     if ranking not in RANKINGS:
         raise ValueError(f"ranking must be one of {RANKINGS}, got {ranking!r}")
-    if ranking == "quality":
-        return peaks
     v, u = peaks[:, 0], peaks[:, 1]
+    if ranking == "quality":
+        return maps.quality[v, u]
     confidence = np.maximum(maps.angle_confidence[v, u], 1e-6)
-    score = maps.quality[v, u] * confidence ** ANGLE_CONFIDENCE_EXPONENT
+    return maps.quality[v, u] * confidence ** ANGLE_CONFIDENCE_EXPONENT
+
+
+def rank_peaks(maps: PredictedMaps, peaks: np.ndarray, ranking: str) -> np.ndarray:
+    """`peaks` ((N, 2) (v, u), best quality first) in the order of `ranking` (one of `RANKINGS`)."""
+    score = ranking_scores(maps, peaks, ranking)
+    if ranking == "quality":
+        return peaks  # already best quality first; kept as found, ties included
     return peaks[np.argsort(-score, kind="stable")]
 
 

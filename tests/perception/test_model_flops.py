@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import json
+import math
 
+import numpy as np
+import pytest
 import torch
 from torch import nn
 
@@ -66,3 +69,58 @@ def test_the_benchmark_times_an_emulated_fast_path_with_fewer_passes(tmp_path, m
 
 def test_matmul_rates_print_as_whole_numbers_or_three_digits():
     assert [benchmark.rate_text(x) for x in (1834.6, 176.2, 1.2449, 0.0421)] == ["1835", "176", "1.24", "0.0421"]
+
+
+def _top(u: float, v: float, theta_deg: float, gap: float | None = 0.1, confidence: float = 0.9):
+    from perception.grasp_rectangle import GraspRectangle
+
+    rect = GraspRectangle(center_uv_px=(u, v), theta_rad=math.radians(theta_deg), width_px=20.0, jaw_px=10.0,
+                          quality=0.9, category=1)
+    return benchmark.TopGrasp(rect, gap, confidence)
+
+
+def test_agreement_counts_each_miss_with_its_kind_and_the_reference_margin():
+    reference = [_top(50, 50, 10), _top(80, 20, 0, gap=0.001), _top(30, 30, 40, confidence=0.1), None, _top(5, 5, 0)]
+    fast = [_top(51, 51, 13), _top(150, 120, 30), _top(30, 31, 52), None, None]
+    a = benchmark.agreement(fast, reference)
+    assert (a["images"], a["compared"], a["one_side_missing"], a["within_2px_5deg"]) == (5, 3, 1, 1)
+    assert [(m["image"], m["kind"]) for m in a["misses"]] == [(1, "peak order"), (2, "angle")]
+    assert a["misses"][0]["reference_score_gap"] == 0.001 and a["misses"][1]["reference_angle_confidence"] == 0.1
+    assert a["misses"][1]["angle_deg"] == pytest.approx(12.0)
+    text = benchmark.misses_text(a["misses"])
+    assert "peak order, fp32's two best 0.0010 apart" in text and "angle 12.0 deg" in text
+
+
+def test_the_top_grasp_score_gap_is_the_first_ranking_score_less_the_second():
+    from perception.grasp_decoding import DEFAULT_RANKING, decode_grasps, postprocess, ranking_scores
+
+    s = 64
+    yy, xx = np.mgrid[0:s, 0:s]
+    quality = 0.9 * np.exp(-((yy - 20) ** 2 + (xx - 20) ** 2) / 20.0) + 0.6 * np.exp(-((yy - 45) ** 2 + (xx - 40) ** 2) / 20.0)
+    raw = {"quality": quality[None, None], "cos2": np.ones((1, 1, s, s)), "sin2": np.zeros((1, 1, s, s)),
+           "width": np.full((1, 1, s, s), 0.2), "class_logits": np.zeros((1, 14, s, s))}
+    top = benchmark.top_grasp(raw)
+    maps = postprocess(raw, index=0)
+    first, second = decode_grasps(maps, max_grasps=2)
+    scores = ranking_scores(maps, np.array([[20, 20], [45, 40]]), DEFAULT_RANKING)
+    assert (top.rectangle.u_px, top.rectangle.v_px) == (first.u_px, first.v_px) == (20.0, 20.0)
+    assert (second.u_px, second.v_px) == (40.0, 45.0)
+    assert top.score_gap == pytest.approx(scores[0] - scores[1]) and top.score_gap > 0.2
+    assert top.angle_confidence == pytest.approx(1.0, abs=1e-3)
+
+
+def test_the_benchmark_checks_agreement_on_the_split_it_is_given(tiny_dataset, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(benchmark, "MATMUL_SIZE", 64)
+    torch.manual_seed(0)
+    config = ModelConfig("grconvnet", channels=4)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(config), config)
+    out = tmp_path / "bench.json"
+    assert benchmark.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--images", "2",
+                           "--repeats", "1", "--quiet", "--json", str(out)]) == 0
+    entry = json.loads(out.read_text())[0]
+    assert entry["agreement"]["images"] == 2 and isinstance(entry["agreement"]["misses"], list)
+    assert entry["agreement_fft"]["within_2px_5deg"] + entry["agreement_fft"]["one_side_missing"] <= 2
+    assert "(all split)" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        benchmark.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "train"])
