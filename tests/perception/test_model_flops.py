@@ -31,12 +31,18 @@ def test_the_last_transposed_convolution_is_a_third_of_cegrnet():
     assert max(flops, key=flops.get) == "decoder.up.6"
 
 
+def _saved_narrow_network(tmp_path, name: str):
+    """A 4-channel network of `name` with fresh weights, saved to tmp_path / "w.pt": (path, config)."""
+    config = ModelConfig(name, channels=4)
+    weights = tmp_path / "w.pt"
+    save_weights(weights, build_model(config), config)
+    return weights, config
+
+
 def test_the_benchmark_reports_the_rate_of_each_precision_and_of_a_matmul(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(benchmark, "MATMUL_SIZE", 64)
     torch.manual_seed(0)
-    config = ModelConfig("cegrnet", channels=4)
-    weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(config), config)
+    weights, config = _saved_narrow_network(tmp_path, "cegrnet")
     out = tmp_path / "bench.json"
     assert benchmark.main(["--weights", str(weights), "--repeats", "1", "--json", str(out)]) == 0
     entry = json.loads(out.read_text())[0]
@@ -53,9 +59,7 @@ def test_the_benchmark_times_an_emulated_fast_path_with_fewer_passes(tmp_path, m
     monkeypatch.setattr(benchmark, "REPEATS", 4)
     monkeypatch.setattr(benchmark, "EMULATED_REPEATS", 2)
     monkeypatch.setattr(benchmark.fast_path, "bf16_supported", lambda cpuinfo_text=None: False)
-    config = ModelConfig("grconvnet", channels=4)
-    weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(config), config)
+    weights, config = _saved_narrow_network(tmp_path, "grconvnet")
     out = tmp_path / "bench.json"
     assert benchmark.main(["--weights", str(weights), "--quiet", "--json", str(out)]) == 0
     entry = json.loads(out.read_text())[0]
@@ -112,9 +116,7 @@ def test_the_top_grasp_score_gap_is_the_first_ranking_score_less_the_second():
 def test_the_benchmark_checks_agreement_on_the_split_it_is_given(tiny_dataset, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(benchmark, "MATMUL_SIZE", 64)
     torch.manual_seed(0)
-    config = ModelConfig("grconvnet", channels=4)
-    weights = tmp_path / "w.pt"
-    save_weights(weights, build_model(config), config)
+    weights, config = _saved_narrow_network(tmp_path, "grconvnet")
     out = tmp_path / "bench.json"
     assert benchmark.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "all", "--images", "2",
                            "--repeats", "1", "--quiet", "--json", str(out)]) == 0
