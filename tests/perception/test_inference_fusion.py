@@ -13,6 +13,7 @@ from perception import evaluate
 from perception.grasp_network import GraspNetwork
 from perception.models import MODEL_NAMES, ModelConfig, build_model, count_parameters
 from perception.models.channel_exchange import SharedConvExchange
+from perception.models import inference_fusion
 from perception.models.inference_fusion import FoldedConvExchange, MergedHeads, fold_batchnorm, fuse_for_inference
 from perception.weights_io import save_weights
 
@@ -122,3 +123,23 @@ def test_evaluate_on_the_fused_fast_path_reports_the_trained_network(tiny_datase
         assert entry["parameters"] == count_parameters(model)
         assert entry["exchange"] == model.exchange_report()
         assert (", fused" in evaluate.table([entry])) is (precision == "fast")
+
+
+def _is_bf16(t: torch.Tensor) -> bool:
+    return torch.equal(t, t.to(torch.bfloat16).float())
+
+
+@pytest.mark.parametrize("name", MODEL_NAMES)
+def test_fused_biases_are_bf16_numbers_where_nothing_else_sets_the_scale(name, monkeypatch):
+    """make_biases_bf16: every folded bias enters a bf16 convolution exactly, except the residual blocks' second
+    convolutions (their sums keep the encoder's factors) and the fp32 heads."""
+    def checked_biases(fused):
+        exempt = {id(block.body[2]) for block in fused.decoder.residual} | {id(fused.decoder.heads.conv)}
+        return [m.bias.detach() for m in fused.modules()
+                if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d)) and id(m) not in exempt]
+
+    biases = checked_biases(fuse_for_inference(trained_looking(name)))
+    assert len(biases) == (2 + 4 if name.startswith("cegrnet") else 3) + 5 + 3  # encoder, residual firsts, decoder
+    assert all(_is_bf16(b) for b in biases)
+    monkeypatch.setattr(inference_fusion, "make_biases_bf16", lambda fused: None)
+    assert not all(_is_bf16(b) for b in checked_biases(fuse_for_inference(trained_looking(name))))
