@@ -56,6 +56,11 @@ from perception.weights_io import load_weights
 MAX_CENTRE_PX = 2.0
 MAX_ANGLE_DEG = 5.0
 
+#: How the output names each setting (JSON key).
+SETTING_NAMES = {"fp32": "fp32 eager", "fp32_fft": "fp32, the last layer by FFT",
+                 "fast": "fast path (fused, as the cell runs it)", "fast_unfused": "fast path unfused",
+                 "fast_fft": "fast path, the last layer by FFT"}
+
 #: JSON key of each setting's top-grasp agreement with fp32 eager.
 AGREEMENT_KEYS = {"fast": "agreement", "fast_unfused": "agreement_fast_unfused", "fp32_fft": "agreement_fft",
                   "fast_fft": "agreement_fast_fft"}
@@ -156,14 +161,14 @@ def agreement(a: list[TopGrasp | None], reference: list[TopGrasp | None]) -> dic
             "max_angle_deg": max(d_deg, default=0.0), "same_class": int(sum(same_class)), "misses": misses}
 
 
-def misses_text(misses: list[dict]) -> str:
-    """The misses of `agreement` in a few words each: the kind, with fp32's score gap or angle confidence."""
-    def one(m: dict) -> str:
-        if m["kind"] == "angle":
-            return f"angle {m['angle_deg']:.1f} deg where fp32's angle confidence is {m['reference_angle_confidence']:.2f}"
-        gap = m["reference_score_gap"]
-        return f"peak order, fp32's two best {gap:.4f} apart" if gap is not None else "peak order"
-    return "; ".join(one(m) for m in misses)
+def miss_text(miss: dict) -> str:
+    """A miss of `agreement` in a few words: its kind, with fp32's score gap or angle confidence."""
+    if miss["kind"] == "angle":
+        return (f"angle, {miss['angle_deg']:.1f} deg off where fp32's angle confidence is "
+                f"{miss['reference_angle_confidence']:.2f}")
+    gap = miss["reference_score_gap"]
+    where = f"{miss['centre_px']:.1f} px away"
+    return f"peak order, {where}; fp32's two best scores {gap:.4f} apart" if gap is not None else f"peak order, {where}"
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -239,32 +244,25 @@ def main(argv: list[str] | None = None) -> int:
             entry[key] = time_forward(nets[key], inputs, repeats[precision], desc=f"{path.name} {key}",
                                       progress=progress)
             entry[key]["gflops"] = gflop / entry[key]["ms_median"] * 1e3
-        line = (f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass): fp32 {entry['fp32']['ms_median']:.1f} ms "
-                f"({entry['fp32']['gflops']:.0f} GFLOP/s), fp32 with the last layer by FFT "
-                f"{entry['fp32_fft']['ms_median']:.1f} ms (p90 {entry['fp32_fft']['ms_p90']:.1f}), fast path "
-                f"{entry['fast']['ms_median']:.1f} ms median (p90 {entry['fast']['ms_p90']:.1f}; "
-                f"{entry['fast']['gflops']:.0f} GFLOP/s; at the bf16 matmul rate {gflop / matmul['bf16'] * 1e3:.1f} ms), "
-                f"unfused {entry['fast_unfused']['ms_median']:.1f} ms")
-        if "fast_fft" in entry:
-            line += f", fast path with the last layer by FFT {entry['fast_fft']['ms_median']:.1f} ms"
+        lines = [f"{path.name} ({config.name}, {gflop:.1f} GFLOP per pass; at the bf16 matmul rate "
+                 f"{gflop / matmul['bf16'] * 1e3:.1f} ms):"]
+        for key in nets:
+            t = entry[key]
+            lines.append(f"  {SETTING_NAMES[key]:<38} {t['ms_median']:6.1f} ms median (p90 {t['ms_p90']:.1f}; "
+                         f"{t['gflops']:.0f} GFLOP/s)")
         if args.data is not None:
             reference = top_grasps(nets["fp32"], inputs, desc=f"{path.name} top grasp, fp32", progress=progress)
+            lines.append(f"  top grasp against fp32 eager's on {len(inputs)} test images ({args.split} split):")
             for key in nets:
-                if key != "fp32":
-                    entry[AGREEMENT_KEYS[key]] = agreement(
-                        top_grasps(nets[key], inputs, desc=f"{path.name} top grasp, {key}", progress=progress),
-                        reference)
-            for key, what in (("agreement", "fast"), ("agreement_fast_unfused", "fast unfused"),
-                              ("agreement_fft", "fp32 with FFT"),
-                              ("agreement_fast_fft", "fast with FFT")):
-                if key in entry:
-                    a = entry[key]
-                    line += (f"; top grasp {what} vs fp32 on {a['images']} test images ({args.split} split): "
-                             f"{a['within_2px_5deg']} within 2 px and 5 deg, max {a['max_centre_px']:.1f} px / "
-                             f"{a['max_angle_deg']:.1f} deg, same class {a['same_class']}/{a['compared']}")
-                    if a["misses"]:
-                        line += f" (misses: {misses_text(a['misses'])})"
-        print(line)
+                if key == "fp32":
+                    continue
+                a = entry[AGREEMENT_KEYS[key]] = agreement(
+                    top_grasps(nets[key], inputs, desc=f"{path.name} top grasp, {key}", progress=progress), reference)
+                lines.append(f"    {SETTING_NAMES[key]:<38} {a['within_2px_5deg']} within 2 px and 5 deg (max "
+                             f"{a['max_centre_px']:.1f} px / {a['max_angle_deg']:.1f} deg), same class "
+                             f"{a['same_class']}/{a['compared']}")
+                lines += [f"      miss on image {m['image']}: {miss_text(m)}" for m in a["misses"]]
+        print("\n".join(lines))
         results.append(entry)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -91,8 +91,8 @@ def test_agreement_counts_each_miss_with_its_kind_and_the_reference_margin():
     assert [(m["image"], m["kind"]) for m in a["misses"]] == [(1, "peak order"), (2, "angle")]
     assert a["misses"][0]["reference_score_gap"] == 0.001 and a["misses"][1]["reference_angle_confidence"] == 0.1
     assert a["misses"][1]["angle_deg"] == pytest.approx(12.0)
-    text = benchmark.misses_text(a["misses"])
-    assert "peak order, fp32's two best 0.0010 apart" in text and "angle 12.0 deg" in text
+    assert benchmark.miss_text(a["misses"][0]) == "peak order, 122.1 px away; fp32's two best scores 0.0010 apart"
+    assert benchmark.miss_text(a["misses"][1]).startswith("angle, 12.0 deg off")
 
 
 def test_the_top_grasp_score_gap_is_the_first_ranking_score_less_the_second():
@@ -123,6 +123,6 @@ def test_the_benchmark_checks_agreement_on_the_split_it_is_given(tiny_dataset, t
     entry = json.loads(out.read_text())[0]
     assert entry["agreement"]["images"] == 2 and isinstance(entry["agreement"]["misses"], list)
     assert entry["agreement_fft"]["within_2px_5deg"] + entry["agreement_fft"]["one_side_missing"] <= 2
-    assert "(all split)" in capsys.readouterr().out
+    assert "on 2 test images (all split)" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         benchmark.main(["--weights", str(weights), "--data", str(tiny_dataset), "--split", "train"])
