@@ -6,9 +6,10 @@
 For each weights file: median and p90 ms of one forward pass in fp32 eager, in fp32 with the last 9x9 layer
 computed by FFT (`perception.fft_convolution`, what precision "auto" runs on a CPU without bf16) and on the
 fast path (bf16 autocast + channels_last, the BatchNorms folded with bf16 biases and the heads merged, as the
-cell runs it; also unfused, and with the FFT layers where bf16 runs in hardware), and, on --images test images (the test part of --data that --split names, image-wise by default), how far the top
-grasp decoded by each lies from the fp32 eager one (centre px, angle deg, same class). Each image outside 2 px
-and 5 deg is a miss of one of two kinds: "peak order", where the two precisions rank different peaks first
+cell runs it; also unfused, and with the FFT layers where bf16 runs in hardware), and, on --images test
+images (the test part of --data that --split names, image-wise by default), how far the top grasp decoded by
+each lies from the fp32 eager one (centre px, angle deg, same class). Each image outside 2 px and 5 deg is a
+miss of one of two kinds: "peak order", where the two precisions rank different peaks first
 (given with fp32's gap between its two best ranking scores: a near-tie turns on rounding), or "angle", the
 same peak with another angle (given with fp32's angle confidence there: where the angle head is unsure, a
 small change of cos 2theta and sin 2theta turns the angle). Without --data, random inputs are timed and the
