@@ -185,6 +185,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"timed forward passes per setting (default: {REPEATS}; an emulated fast path: "
                         f"{EMULATED_REPEATS})")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's choice)")
+    p.add_argument("--keep-freed-memory", action=argparse.BooleanOptionalAction, default=True,
+                   help="let malloc keep freed blocks for the next pass, as the cell and perception.evaluate do "
+                        "(fast_path.keep_freed_memory; default: on; --no-keep-freed-memory times the "
+                        "C library's default)")
     p.add_argument("--json", type=writable_file, default=None, help="write the figures here")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     args = p.parse_args(argv)
@@ -214,8 +218,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     native = fast_path.bf16_supported()
+    kept = fast_path.keep_freed_memory() if args.keep_freed_memory else False
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, bf16 in hardware: {native}"
-          + ("" if native else " (the fast path below emulates bf16; precision 'auto' picks fp32 on this CPU)"))
+          + ("" if native else " (the fast path below emulates bf16; precision 'auto' picks fp32 on this CPU)")
+          + f", freed memory kept: {kept}")
     repeats = {"fp32": args.repeats or REPEATS, "fast": args.repeats or (REPEATS if native else EMULATED_REPEATS)}
     if repeats["fast"] < repeats["fp32"]:
         print(f"the emulated fast path is timed with {repeats['fast']} passes (--repeats sets both)")
@@ -236,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
     for path, model, config in models:
         gflop = sum(convolution_flops(model, tuple(inputs[0].shape)).values()) / 1e9
         entry = {"weights": str(path), "model": config.name, "gflop_per_pass": gflop, "matmul_gflops": matmul,
-                 "matmul_size": {"fp32": MATMUL_SIZE, "bf16": bf16_size}, "bf16_in_hardware": native}
+                 "matmul_size": {"fp32": MATMUL_SIZE, "bf16": bf16_size}, "bf16_in_hardware": native,
+                 "freed_memory_kept": kept}
         nets = {}
         for key, precision, convolution, fused in settings:
             nets[key] = GraspNetwork(copy.deepcopy(model), config, precision=precision, convolution=convolution,

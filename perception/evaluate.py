@@ -144,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
+    fast_path.keep_freed_memory()  # ms per inference as the cell runs it
     try:
         for path in args.weights:
             read_weights_file(path)  # fail fast on a bad file, before reading the data

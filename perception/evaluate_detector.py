@@ -117,6 +117,7 @@ def evaluate(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    fast_path.keep_freed_memory()  # ms per frame as the cell runs it
     try:
         results = evaluate(args)
     except PerceptionError as exc:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 from pathlib import Path
 
 import torch
@@ -24,6 +25,10 @@ DEVICES = ("cpu", "cuda", "auto")
 #: How the large-kernel layers are computed: "direct" convolution, "fft" (`perception.fft_convolution`, the
 #: same fp32 result with far less arithmetic), or "auto" (fft in fp32 on the CPU, else direct).
 CONVOLUTIONS = ("auto", "direct", "fft")
+#: glibc's mallopt parameters (malloc.h) and the largest block it keeps in the heap on 64-bit (32 MiB).
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+HEAP_BLOCK_MAX_BYTES = 32 * 1024 * 1024
+_freed_memory_kept = False
 
 
 #: /proc/cpuinfo flags of CPUs that run bfloat16 arithmetic in hardware (x86: AVX-512 bf16, AMX; Arm: BF16).
@@ -116,6 +121,26 @@ def prepare_model(model: torch.nn.Module, convolution: str = "direct") -> torch.
         raise ValueError(f"convolution must be 'direct' or 'fft' here (resolve 'auto' first), got {convolution!r}")
     use_fft_convolution(model, enabled=convolution == "fft")
     return model.to(memory_format=torch.channels_last)
+
+
+def keep_freed_memory() -> bool:
+    """Let glibc's malloc keep freed blocks of up to 32 MiB for reuse instead of returning them to the OS.
+
+    By default the activations of a pass (a few MiB each) are mapped fresh and unmapped again, so each pass
+    faults its memory back in page by page: about 2000-4000 page faults per CE-GR-NET pass at 224 x 224 on
+    the fast path. Process-wide and idempotent; the inference wrappers call it on the CPU, training does
+    not. True where it took effect (glibc), False elsewhere, where nothing changes.
+    """
+    global _freed_memory_kept
+    if not _freed_memory_kept:
+        try:
+            mallopt = ctypes.CDLL(None).mallopt  # the running process's C library
+        except (OSError, AttributeError):
+            return False
+        mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+        _freed_memory_kept = (mallopt(_M_MMAP_THRESHOLD, HEAP_BLOCK_MAX_BYTES) == 1
+                              and mallopt(_M_TRIM_THRESHOLD, 2**31 - 1) == 1)
+    return _freed_memory_kept
 
 
 def prepare_input(x: torch.Tensor) -> torch.Tensor:

@@ -84,6 +84,7 @@ class NetworkPlanner:
     def __init__(self, name: str, *, grasp_weights: Path | str, detector_weights: Path | str = DETECTOR_WEIGHTS,
                  precision: str = "auto", top_k: int = TOP_K, tau: float = TAU, depth_fit: bool = True,
                  detector=None, views: int = 1):
+        from perception import fast_path
         from perception.grasp_network import GraspNetwork
 
         self.name = name
@@ -94,6 +95,7 @@ class NetworkPlanner:
                 raise ConfigError(f"planner {name!r}: {what} weights {path} not found; train them with "
                                   f"{'python -m perception.train' if what == 'grasp network' else 'python -m perception.train_detector'}"
                                   f" (see the README)")
+        fast_path.keep_freed_memory()  # each planning call then reuses the last call's memory
         self.net = GraspNetwork.load(grasp_weights, precision=precision, views=views)
         if detector is None:
             from perception.detection.detector import Detector

@@ -606,6 +606,37 @@ def test_auto_precision_needs_bf16_in_hardware():
     assert not fast_path.bf16_supported("")
 
 
+FAULTS_PER_PASS = """
+import resource, sys, torch
+from perception import fast_path
+kept = fast_path.keep_freed_memory() if sys.argv[1] == "keep" else False
+conv = torch.nn.Conv2d(4, 32, 3, padding=1)
+x = torch.rand(1, 4, 224, 224)
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+with torch.inference_mode():
+    for _ in range(3):
+        torch.relu(conv(x)).sum()
+    before = faults()
+    for _ in range(10):
+        torch.relu(conv(x)).sum()  # 6.4 MB of output a pass, freed at once
+print(kept, (faults() - before) / 10)
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc")
+def test_keeping_freed_memory_stops_the_page_faults_of_each_pass():
+    runs = {}
+    for mode in ("default", "keep"):
+        out = subprocess.run([sys.executable, "-c", FAULTS_PER_PASS, mode], capture_output=True, text=True, check=True,
+                             cwd=Path(__file__).parents[2]).stdout.split()
+        runs[mode] = (out[0] == "True", float(out[1]))
+    assert runs["keep"][0] and not runs["default"][0]
+    assert runs["default"][1] > 1000  # the output's pages, faulted in again every pass
+    assert runs["keep"][1] < 50
+    assert fast_path.keep_freed_memory() and fast_path.keep_freed_memory()  # idempotent
+
+
 def test_the_fp32_path_in_channels_last_computes_what_plain_fp32_does():
     torch.manual_seed(2)
     model = build_model(ModelConfig("cegrnet")).eval()

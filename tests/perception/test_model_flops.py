@@ -10,7 +10,7 @@ import pytest
 import torch
 from torch import nn
 
-from perception import benchmark
+from perception import benchmark, fast_path
 from perception.model_flops import convolution_flops
 from perception.models import ModelConfig, build_model
 from perception.weights_io import save_weights
@@ -52,6 +52,7 @@ def test_the_benchmark_reports_the_rate_of_each_precision_and_of_a_matmul(tmp_pa
     for precision in ("fp32", "fast"):
         assert entry[precision]["gflops"] == gflop / entry[precision]["ms_median"] * 1e3
     assert "GFLOP per pass" in capsys.readouterr().out
+    assert entry["freed_memory_kept"] is fast_path.keep_freed_memory()  # on by default, as in the cell
 
 
 def test_the_benchmark_times_an_emulated_fast_path_with_fewer_passes(tmp_path, monkeypatch, capsys):
