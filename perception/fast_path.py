@@ -126,10 +126,11 @@ def prepare_model(model: torch.nn.Module, convolution: str = "direct") -> torch.
 def keep_freed_memory() -> bool:
     """Let glibc's malloc keep freed blocks of up to 32 MiB for reuse instead of returning them to the OS.
 
-    By default the activations of a pass (a few MiB each) are mapped fresh and unmapped again, so each pass
-    faults its memory back in page by page: about 2000-4000 page faults per CE-GR-NET pass at 224 x 224 on
-    the fast path. Process-wide and idempotent; the inference wrappers call it on the CPU, training does
-    not. True where it took effect (glibc), False elsewhere, where nothing changes.
+    By default many of a pass's activation blocks (a few MiB each) are mapped fresh and unmapped again, so
+    each pass faults that memory back in page by page: between about 100 and 7000 page faults per CE-GR-NET
+    pass at 224 x 224 on the fast path, depending on where glibc's moving threshold settles in the process;
+    with this, almost none. Process-wide and idempotent. The inference commands and the cell's network
+    planners call it; training does not. True where it took effect (glibc), False elsewhere (a no-op).
     """
     global _freed_memory_kept
     if not _freed_memory_kept:
