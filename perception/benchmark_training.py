@@ -97,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
+    fast_path.keep_freed_memory()  # as perception.train does
     try:
         lazy, parts = dataset_parts(args.data)
         n = max(args.items, args.batch_size)

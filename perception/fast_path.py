@@ -25,9 +25,8 @@ DEVICES = ("cpu", "cuda", "auto")
 #: How the large-kernel layers are computed: "direct" convolution, "fft" (`perception.fft_convolution`, the
 #: same fp32 result with far less arithmetic), or "auto" (fft in fp32 on the CPU, else direct).
 CONVOLUTIONS = ("auto", "direct", "fft")
-#: glibc's mallopt parameters (malloc.h) and the largest block it keeps in the heap on 64-bit (32 MiB).
-_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-HEAP_BLOCK_MAX_BYTES = 32 * 1024 * 1024
+#: glibc's mallopt parameters (malloc.h).
+_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4
 _freed_memory_kept = False
 
 
@@ -124,13 +123,15 @@ def prepare_model(model: torch.nn.Module, convolution: str = "direct") -> torch.
 
 
 def keep_freed_memory() -> bool:
-    """Let glibc's malloc keep freed blocks of up to 32 MiB for reuse instead of returning them to the OS.
+    """Let glibc's malloc serve every block from its heap and keep freed blocks there for reuse, instead of
+    mapping large blocks fresh and returning them to the OS when freed.
 
-    By default many of a pass's activation blocks (a few MiB each) are mapped fresh and unmapped again, so
-    each pass faults that memory back in page by page: between about 100 and 7000 page faults per CE-GR-NET
-    pass at 224 x 224 on the fast path, depending on where glibc's moving threshold settles in the process;
-    with this, almost none. Process-wide and idempotent. The inference commands and the cell's network
-    planners call it; training does not. True where it took effect (glibc), False elsewhere (a no-op).
+    By default many of a pass's tensors (from a few MiB up) are mapped and unmapped again, so each pass or
+    training step faults that memory back in page by page: between about 100 and 7000 page faults per CE-GR-NET
+    pass at 224 x 224 on the fast path (depending on where glibc's moving threshold settles in the process), and
+    80,000-110,000 per training step of 8; with this, almost none. The process then holds on to its peak memory.
+    Process-wide and idempotent; the inference and training commands and the cell's network planners call it.
+    True where it took effect (glibc), False elsewhere (a no-op).
     """
     global _freed_memory_kept
     if not _freed_memory_kept:
@@ -139,8 +140,7 @@ def keep_freed_memory() -> bool:
         except (OSError, AttributeError):
             return False
         mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
-        _freed_memory_kept = (mallopt(_M_MMAP_THRESHOLD, HEAP_BLOCK_MAX_BYTES) == 1
-                              and mallopt(_M_TRIM_THRESHOLD, 2**31 - 1) == 1)
+        _freed_memory_kept = mallopt(_M_MMAP_MAX, 0) == 1 and mallopt(_M_TRIM_THRESHOLD, 2**31 - 1) == 1
     return _freed_memory_kept
 
 
