@@ -129,7 +129,8 @@ def keep_freed_memory() -> bool:
     By default many of a pass's tensors (from a few MiB up) are mapped and unmapped again, so each pass or
     training step faults that memory back in page by page: between about 100 and 7000 page faults per CE-GR-NET
     pass at 224 x 224 on the fast path (depending on where glibc's moving threshold settles in the process), and
-    about 80,000-107,000 per training step of 8 (measured); with this, almost none. The process then holds on to its peak memory.
+    about 80,000-107,000 per training step of 8 (measured); with this, almost none. The process then holds on
+    to its peak memory.
     Process-wide and idempotent; the inference and training commands and the cell's network planners call it.
     True where it took effect (glibc), False elsewhere (a no-op).
     """
