@@ -381,6 +381,7 @@ def train(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    fast_path.keep_freed_memory()  # each step reuses the last step's memory, as perception.train does
     try:
         metrics = train(args)
     except PerceptionError as exc:
